@@ -1,0 +1,197 @@
+"""The controller's model of the robot: both arms merged in one Pinocchio model, with capsules.
+
+Built from the same prefixed URDF text as the MuJoCo model, so frame names match one to one.
+Commands (COMMAND_ORDER) map to Pinocchio configurations: each arm joint to its own q entry,
+each gripper value to the driven finger and to its mimic fingers.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from robots.capsule_fit import Capsule, fit_capsule
+from robots.description import RobotConfig
+from robots.obstacles import BoxObstacle
+from robots.transforms import align_z_to
+from robots.urdf import collision_points
+
+
+@dataclass(frozen=True)
+class CollisionPair:
+    """A checked pair of geometries, with the kind of contact it guards against."""
+
+    index: int  # index in the Pinocchio GeometryModel's collisionPairs
+    first: str
+    second: str
+    kind: str  # "self" (same arm), "cross" (arm-arm) or "environment"
+
+
+def _se3(matrix: np.ndarray) -> pin.SE3:
+    return pin.SE3(matrix[:3, :3].copy(), matrix[:3, 3].copy())
+
+
+def _capsule_placement(capsule: Capsule) -> np.ndarray:
+    transform = np.eye(4)
+    axis = capsule.b - capsule.a
+    if np.linalg.norm(axis) > 1e-9:
+        transform[:3, :3] = align_z_to(axis)
+    transform[:3, 3] = 0.5 * (capsule.a + capsule.b)
+    return transform
+
+
+class RobotKinematics:
+    """Pinocchio model, data and capsule collision model of a (multi-)arm robot config."""
+
+    def __init__(
+        self,
+        config: RobotConfig,
+        world_from_table: np.ndarray | None = None,
+        obstacles: tuple[BoxObstacle, ...] = (),
+    ) -> None:
+        self.config = config
+        self.world_from_table = np.eye(4) if world_from_table is None else world_from_table
+        self.obstacles = obstacles
+        self.model = pin.Model()
+        self.arm_models = []
+        for arm in config.arms:
+            arm_model = pin.buildModelFromXML(config.arm_urdf_text(arm))
+            placement = _se3(self.world_from_table @ arm.base_matrix)
+            self.model = pin.appendModel(self.model, arm_model, 0, placement)
+            self.arm_models.append(arm_model)
+        self.data = self.model.createData()
+        self._build_command_map()
+        self.hand_frames = [self.frame_id(arm.prefix + config.hand_frame) for arm in config.arms]
+        self.tcp_frames = [self.frame_id(arm.prefix + config.tcp_frame) for arm in config.arms]
+        self.capsules: dict[str, Capsule] = {}
+        self.geometry = self._build_geometry()
+        self.pairs = self._build_pairs()
+        self.geometry_data = pin.GeometryData(self.geometry)
+
+    # --- names and the command map -----------------------------------------------------------
+    def frame_id(self, name: str) -> int:
+        if not self.model.existFrame(name):
+            raise ValueError(f"frame {name!r} not in the robot model")
+        return self.model.getFrameId(name)
+
+    def _q_index(self, joint_name: str) -> int:
+        if not self.model.existJointName(joint_name):
+            raise ValueError(f"joint {joint_name!r} not in the robot model")
+        return self.model.joints[self.model.getJointId(joint_name)].idx_q
+
+    def _build_command_map(self) -> None:
+        """q[q_of_command[i]] = command[i]; q[mimic_q[k]] = command[mimic_command[k]]."""
+        config = self.config
+        q_of_command = [self._q_index(name) for name in config.command_names]
+        mimic_q, mimic_command = [], []
+        for arm_index, arm in enumerate(config.arms):
+            for joint in config.gripper.mimic_joints:
+                mimic_q.append(self._q_index(arm.prefix + joint))
+                mimic_command.append(config.gripper_index(arm_index))
+        self.q_of_command = np.array(q_of_command)
+        self.mimic_q = np.array(mimic_q, dtype=int)
+        self.mimic_command = np.array(mimic_command, dtype=int)
+        # dq = S @ dcommand: columns of command-space Jacobians are J @ S.
+        self.selection = np.zeros((self.model.nv, config.command_dim))
+        self.selection[self.q_of_command, np.arange(config.command_dim)] = 1.0
+        self.selection[self.mimic_q, self.mimic_command] = 1.0
+
+    def q_from_command(self, command: np.ndarray) -> np.ndarray:
+        q = pin.neutral(self.model)
+        q[self.q_of_command] = command
+        q[self.mimic_q] = command[self.mimic_command]
+        return q
+
+    # --- kinematics --------------------------------------------------------------------------
+    def forward(self, command: np.ndarray) -> None:
+        """Update frame placements (and geometry placements) for a command vector."""
+        q = self.q_from_command(np.asarray(command, dtype=float))
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
+
+    def frame_pose(self, frame: int) -> np.ndarray:
+        """4x4 world pose of a frame after `forward`."""
+        return self.data.oMf[frame].homogeneous.copy()
+
+    def hand_pose(self, command: np.ndarray, arm_index: int) -> np.ndarray:
+        self.forward(command)
+        return self.frame_pose(self.hand_frames[arm_index])
+
+    # --- collision geometry ------------------------------------------------------------------
+    def _build_geometry(self) -> pin.GeometryModel:
+        geometry = pin.GeometryModel()
+        padding = self.config.collision.capsule_padding
+        for arm in self.config.arms:
+            for link, points in collision_points(self.config.arm_urdf_text(arm)).items():
+                capsule = fit_capsule(points, padding=padding)
+                self.capsules[link] = capsule
+                frame = self.model.frames[self.frame_id(link)]
+                shape = coal.Capsule(capsule.radius, 0.5 * capsule.length)
+                placement = frame.placement * _se3(_capsule_placement(capsule))
+                geometry.addGeometryObject(
+                    pin.GeometryObject(
+                        link, frame.parentJoint, self.frame_id(link), placement, shape
+                    )
+                )
+        for obstacle in self.obstacles:
+            shape = coal.Box(*obstacle.size)
+            geometry.addGeometryObject(
+                pin.GeometryObject(obstacle.name, 0, 0, _se3(obstacle.matrix), shape)
+            )
+        return geometry
+
+    def _arm_of(self, link: str) -> int | None:
+        for index, arm in enumerate(self.config.arms):
+            if link.startswith(arm.prefix):
+                return index
+        return None
+
+    def _build_pairs(self) -> list[CollisionPair]:
+        config = self.config
+        disabled = {frozenset(pair) for pair in config.srdf_disabled_pairs}
+        exempt = set(config.collision.environment_exempt_links)
+        names = [g.name for g in self.geometry.geometryObjects]
+        pairs: list[CollisionPair] = []
+        for i, j in itertools.combinations(range(len(names)), 2):
+            first, second = names[i], names[j]
+            arm_i, arm_j = self._arm_of(first), self._arm_of(second)
+            objects = self.geometry.geometryObjects
+            if objects[i].parentJoint == 0 and objects[j].parentJoint == 0:
+                continue  # both fixed to the world: their distance never changes
+            if arm_i is None or arm_j is None:
+                link = (first if arm_i is not None else second).split("/")[-1]
+                if link in exempt:
+                    continue
+                kind = "environment"
+            elif arm_i == arm_j:
+                local = frozenset(
+                    (
+                        first[len(config.arms[arm_i].prefix) :],
+                        second[len(config.arms[arm_j].prefix) :],
+                    )
+                )
+                if local in disabled or self._adjacent(first, second):
+                    continue
+                kind = "self"
+            else:
+                kind = "cross"
+            self.geometry.addCollisionPair(pin.CollisionPair(i, j))
+            pairs.append(CollisionPair(len(pairs), first, second, kind))
+        return pairs
+
+    def _adjacent(self, first: str, second: str) -> bool:
+        """Links on the same joint or on a parent/child joint pair never count as collisions."""
+        a = self.model.frames[self.frame_id(first)].parentJoint
+        b = self.model.frames[self.frame_id(second)].parentJoint
+        return a == b or self.model.parents[a] == b or self.model.parents[b] == a
+
+    def distances(self, command: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of every checked pair at a command vector."""
+        self.forward(command)
+        pin.computeDistances(self.geometry, self.geometry_data)
+        return np.array([r.min_distance for r in self.geometry_data.distanceResults])

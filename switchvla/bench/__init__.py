@@ -1,0 +1,1 @@
+"""Benchmarks: each suite prints JSON with --json; tests never assert on wall time."""

@@ -1,0 +1,32 @@
+"""`python -m switchvla.bench {sim,control,safety} [--json]`: measured speed and safety figures."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+SUITES = {
+    "sim": "physics, rendering and the 15 Hz loop's real-time factor",
+    "control": "safety filter, chunk check, minimum-jerk path and IK timings per QP solver",
+    "safety": "adversarial chunks through the filter in MuJoCo: violations and collisions",
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print("usage: python -m switchvla.bench SUITE [--json] [suite options]\n\nsuites:")
+        for name, text in SUITES.items():
+            print(f"  {name:<8} {text}")
+        print("\n`python -m switchvla.bench SUITE --help` lists a suite's options.")
+        return 0 if argv else 2
+    suite, rest = argv[0], argv[1:]
+    if suite not in SUITES:
+        print(f"unknown suite {suite!r}; valid: {list(SUITES)}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(f"switchvla.bench.{suite}")
+    return int(module.main(rest) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,163 @@
+"""Typed scene records: the table, static fixtures, sliding doors, objects and zones."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robots.obstacles import BoxObstacle
+
+SHAPES = ("box", "cylinder", "ellipsoid", "sphere")
+
+
+@dataclass(frozen=True)
+class TableConfig:
+    size: tuple[float, float, float]
+    center_xy: tuple[float, float]
+    height: float
+    rgba: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    xyz: tuple[float, float, float]
+    lookat: tuple[float, float, float]
+    fovy: float
+
+
+@dataclass(frozen=True)
+class FixtureConfig:
+    name: str
+    size: tuple[float, float, float]
+    xyz: tuple[float, float, float]
+    rgba: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class SlidingDoorConfig:
+    name: str
+    panel_size: tuple[float, float, float]
+    closed_xyz: tuple[float, float, float]
+    axis: tuple[float, float, float]
+    travel: tuple[float, float]
+    damping: float
+    handle_size: tuple[float, float, float]
+    handle_offset: tuple[float, float, float]
+    rgba: tuple[float, ...]
+    handle_rgba: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Region:
+    """Where an object starts: centre +- half_extent in x, y (table frame), yaw range (rad)."""
+
+    center: tuple[float, float]
+    half_extent: tuple[float, float]
+    yaw: tuple[float, float]
+
+    def sample(self, rng: np.random.Generator) -> tuple[float, float, float]:
+        x, y = np.asarray(self.center) + rng.uniform(-1, 1, 2) * np.asarray(self.half_extent)
+        return float(x), float(y), float(rng.uniform(*self.yaw))
+
+
+@dataclass(frozen=True)
+class ObjectConfig:
+    name: str
+    shape: str
+    size: tuple[float, ...]
+    mass: float
+    rgba: tuple[float, ...]
+    region: Region
+
+    @property
+    def half_height(self) -> float:
+        """Height of the object's centre above the table when resting upright."""
+        return float(self.size[0] if self.shape == "sphere" else self.size[-1])
+
+
+@dataclass(frozen=True)
+class ZoneConfig:
+    name: str
+    size: tuple[float, float]
+    xy: tuple[float, float]
+    rgba: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    name: str
+    table: TableConfig
+    top_camera: CameraConfig
+    fixtures: tuple[FixtureConfig, ...]
+    sliding_doors: tuple[SlidingDoorConfig, ...]
+    objects: tuple[ObjectConfig, ...]
+    zones: tuple[ZoneConfig, ...]
+
+    @staticmethod
+    def from_dict(raw: dict[str, Any]) -> SceneConfig:
+        name = raw.get("name", "?")
+        try:
+            objects = []
+            for obj_name, obj in raw["objects"].items():
+                if obj["shape"] not in SHAPES:
+                    raise ValueError(
+                        f"scene {name!r}: objects.{obj_name}.shape {obj['shape']!r} invalid; "
+                        f"valid: {SHAPES}"
+                    )
+                region = obj["region"]
+                objects.append(
+                    ObjectConfig(
+                        name=obj_name,
+                        shape=obj["shape"],
+                        size=tuple(float(v) for v in obj["size"]),
+                        mass=float(obj["mass"]),
+                        rgba=tuple(obj["rgba"]),
+                        region=Region(
+                            center=tuple(region["center"]),
+                            half_extent=tuple(region["half_extent"]),
+                            yaw=tuple(region["yaw"]),
+                        ),
+                    )
+                )
+            return SceneConfig(
+                name=name,
+                table=TableConfig(
+                    size=tuple(raw["table"]["size"]),
+                    center_xy=tuple(raw["table"]["center_xy"]),
+                    height=float(raw["table"]["height"]),
+                    rgba=tuple(raw["table"]["rgba"]),
+                ),
+                top_camera=CameraConfig(**raw["top_camera"]),
+                fixtures=tuple(FixtureConfig(**f) for f in raw.get("fixtures", [])),
+                sliding_doors=tuple(SlidingDoorConfig(**d) for d in raw.get("sliding_doors", [])),
+                objects=tuple(objects),
+                zones=tuple(ZoneConfig(**z) for z in raw.get("zones", [])),
+            )
+        except KeyError as missing:
+            raise ValueError(f"scene {name!r} lacks field {missing}") from None
+        except TypeError as error:
+            raise ValueError(f"scene {name!r}: {error}") from None
+
+    def object(self, name: str) -> ObjectConfig:
+        for obj in self.objects:
+            if obj.name == name:
+                return obj
+        raise ValueError(f"unknown object {name!r}; valid: {[o.name for o in self.objects]}")
+
+    @property
+    def world_from_table(self) -> np.ndarray:
+        """The table-top frame in the world: the floor is at z = 0, the table top at its height."""
+        transform = np.eye(4)
+        transform[2, 3] = self.table.height
+        return transform
+
+    def obstacles(self) -> tuple[BoxObstacle, ...]:
+        """Static boxes for the controller's collision model, in the world frame."""
+        t, h = self.table, self.table.height
+        table = BoxObstacle("table", t.size, (t.center_xy[0], t.center_xy[1], h - 0.5 * t.size[2]))
+        fixtures = (
+            BoxObstacle(f.name, f.size, (f.xyz[0], f.xyz[1], f.xyz[2] + h)) for f in self.fixtures
+        )
+        return (table, *fixtures)

@@ -1,0 +1,104 @@
+"""The workstation environment: scenes compile and step cleanly, cameras see different things,
+resets are reproducible, and bad input is refused with a message that names the field."""
+
+import numpy as np
+import pytest
+
+from switchvla.config import group_choices, load_config
+from tests.conftest import make_env
+
+
+def test_both_paper_workstations_exist():
+    assert {"workstation1", "workstation2"} <= set(group_choices("scene"))
+
+
+def test_scene_steps_at_15_hz_without_mujoco_warnings(scene_env):
+    obs = scene_env.reset(0)
+    for _ in range(15):
+        obs = scene_env.step(scene_env.robot.home_command)
+    assert obs.step == 15
+    assert obs.time_s == pytest.approx(1.0, abs=1e-6)
+    assert scene_env.warnings() == {}
+    assert scene_env.robot_contacts() == []
+
+
+def test_images_are_not_constant_and_differ_between_cameras(scene_env):
+    obs = scene_env.reset(0)
+    assert set(obs.images) == {"left_wrist", "right_wrist", "top"}
+    for image in obs.images.values():
+        assert image.shape == (128, 128, 3) and image.dtype == np.uint8
+        assert image.std() > 5.0
+    names = list(obs.images)
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            difference = np.abs(obs.images[names[i]].astype(int) - obs.images[names[j]].astype(int))
+            assert difference.mean() > 5.0, (names[i], names[j])
+
+
+def test_observation_holds_joints_objects_and_contacts(scene_env):
+    obs = scene_env.reset(0)
+    assert obs.joint_positions.shape == (16,)
+    np.testing.assert_allclose(obs.joint_positions, scene_env.robot.home_command, atol=0.02)
+    assert set(obs.object_poses) == {o.name for o in scene_env.scene.objects}
+    for name, pose in obs.object_poses.items():
+        obj = scene_env.scene.object(name)
+        assert pose.shape == (7,)
+        assert pose[2] == pytest.approx(scene_env.scene.table.height + obj.half_height, abs=0.01)
+    assert obs.gripper_contacts == {"left": frozenset(), "right": frozenset()}
+
+
+def test_reset_is_deterministic_per_seed(scene_env):
+    first = scene_env.reset(7)
+    poses_a = first.object_poses
+    image_a = first.images["top"]
+    second = scene_env.reset(7)
+    for name in poses_a:
+        np.testing.assert_array_equal(poses_a[name], second.object_poses[name])
+    np.testing.assert_array_equal(image_a, second.images["top"])
+    other = scene_env.reset(8)
+    moved = [not np.allclose(poses_a[n][:2], other.object_poses[n][:2]) for n in poses_a]
+    assert any(moved)
+
+
+def test_object_starts_stay_in_their_regions(scene_env):
+    for seed in range(5):
+        obs = scene_env.reset(seed)
+        for obj in scene_env.scene.objects:
+            x, y = obs.object_poses[obj.name][:2]
+            centre, half = np.array(obj.region.center), np.array(obj.region.half_extent)
+            assert np.all(np.abs(np.array([x, y]) - centre) <= half + 0.01), obj.name
+
+
+def test_wrong_action_shape_names_the_expected_layout(scene_env):
+    scene_env.reset(0)
+    with pytest.raises(ValueError, match=r"shape \(15,\).*\(16,\)"):
+        scene_env.step(np.zeros(15))
+
+
+def test_non_finite_action_without_filter_raises_and_never_reaches_physics():
+    env = make_env("workstation1", "sim.safety_filter=false", "sim.render=false")
+    env.reset(0)
+    before = env.data.qpos.copy()
+    action = env.robot.home_command.copy()
+    action[3] = np.nan
+    with pytest.raises(ValueError, match="left/panda_joint4"):
+        env.step(action)
+    np.testing.assert_array_equal(env.data.qpos, before)
+
+
+def test_unknown_names_list_the_valid_choices():
+    with pytest.raises(ValueError, match=r"unknown scene 'kitchen'; valid: \['workstation1'"):
+        load_config(["scene=kitchen"])
+    with pytest.raises(ValueError, match="unknown robot 'ur5'"):
+        load_config(["robot=ur5"])
+    with pytest.raises(ValueError, match=r"unknown camera 'front'.*'top'"):
+        make_env("workstation1", "sim.cameras=[top,front]")
+    env = make_env("workstation1", "sim.render=false")
+    with pytest.raises(ValueError, match="unknown object 'banana'"):
+        env.reset(0, object_xy_yaw={"banana": (0.5, 0.0, 0.0)})
+
+
+def test_object_pose_override_places_the_object():
+    env = make_env("workstation2", "sim.render=false")
+    obs = env.reset(0, object_xy_yaw={"red_gum": (0.40, -0.30, 0.0)})
+    np.testing.assert_allclose(obs.object_poses["red_gum"][:2], [0.40, -0.30], atol=0.005)

@@ -1,0 +1,58 @@
+"""The documented commands run and print what they promise."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio.v2 as imageio
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", *args], capture_output=True, text=True, timeout=300, check=False
+    )
+
+
+def test_doctor_reports_backend_scenes_and_fk_agreement():
+    result = run("switchvla.doctor", "--json", "--fk-samples", "50")
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["render_backend"] == "egl"
+    assert set(report["scenes"]) >= {"workstation1", "workstation2"}
+    assert all(scene["ok"] for scene in report["scenes"].values())
+    assert report["fk_max_error_m"] <= 1e-3 and report["fk_max_error_rad"] <= 1e-2
+
+
+def test_run_writes_a_video_of_three_cameras_and_a_summary(tmp_path: Path):
+    result = run(
+        "switchvla.run", "--scene", "workstation2", "--seconds", "1", "--out", str(tmp_path)
+    )
+    assert result.returncode == 0, result.stderr
+    assert str(tmp_path) in result.stdout
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["steps"] == 15 and summary["robot_contacts"] == 0
+    reader = imageio.get_reader(str(tmp_path / "cameras.mp4"), format="FFMPEG")
+    frames = [frame for frame in reader]
+    assert len(frames) == 16
+    assert frames[0].shape == (128, 3 * 128, 3)
+
+
+def test_run_rejects_an_unknown_scene():
+    result = run("switchvla.run", "--scene", "kitchen")
+    assert result.returncode == 2
+    assert "valid: ['workstation1', 'workstation2']" in result.stderr
+
+
+def test_bench_sim_prints_the_real_time_factor():
+    result = run("switchvla.bench", "sim", "--json", "--steps", "10")
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    for key in ("real_time_factor", "physics_step_ms_median", "image_ms_median"):
+        assert report[key] > 0
+
+
+def test_bench_lists_its_suites():
+    result = run("switchvla.bench", "--help")
+    assert result.returncode == 0
+    assert "sim" in result.stdout and "safety" in result.stdout
