@@ -4,6 +4,7 @@ defaults:
   - scene: workstation1
   - sim: default
   - optional controller: default
+  - criteria: default
   - _self_
 
 seed: 0

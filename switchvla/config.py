@@ -17,6 +17,8 @@ from omegaconf import OmegaConf
 
 from robots.description import RobotConfig
 from switchvla.sim.scene_config import SceneConfig
+from switchvla.tasks.monitor import Criteria
+from switchvla.tasks.spec import TaskSpec, load_tasks
 
 #: The configs folder; `SWITCHVLA_CONFIGS` points elsewhere (e.g. a user's own robot configs).
 CONFIG_DIR = Path(
@@ -106,6 +108,8 @@ class AppConfig:
     scene: SceneConfig
     sim: SimConfig
     controller: dict[str, Any]
+    tasks: tuple[TaskSpec, ...]
+    criteria: Criteria
     seed: int
     output_dir: str
     raw: dict[str, Any]
@@ -113,11 +117,15 @@ class AppConfig:
 
 def load_config(overrides: list[str] | None = None) -> AppConfig:
     raw = compose_config(overrides)
+    robot = RobotConfig.from_dict(raw["robot"])
+    scene = SceneConfig.from_dict(raw["scene"])
     return AppConfig(
-        robot=RobotConfig.from_dict(raw["robot"]),
-        scene=SceneConfig.from_dict(raw["scene"]),
+        robot=robot,
+        scene=scene,
         sim=SimConfig.from_dict(raw["sim"]),
         controller=raw.get("controller", {}),
+        tasks=load_tasks(list(scene.task_entries), scene, tuple(a.name for a in robot.arms)),
+        criteria=Criteria.from_dict(raw.get("criteria")),
         seed=int(raw.get("seed", 0)),
         output_dir=str(raw.get("output_dir", "outputs")),
         raw=raw,

@@ -7,7 +7,7 @@ table:
   center_xy: [0.40, 0.0]
   height: 0.75             # table-top height above the floor
   rgba: [0.55, 0.42, 0.30, 1.0]
-top_camera: {xyz: [1.40, 0.0, 0.80], lookat: [0.35, 0.0, 0.12], fovy: 58.0}
+top_camera: {xyz: [-0.15, 0.0, 1.25], lookat: [0.55, 0.0, 0.0], fovy: 58.0}
 # Static fixtures: in MuJoCo and, as boxes, in the controller's collision model.
 fixtures:
   - {name: cabinet_pillar, size: [0.06, 0.06, 0.27], xyz: [0.80, 0.40, 0.135], rgba: [0.45, 0.45, 0.50, 1.0]}
@@ -28,10 +28,11 @@ sliding_doors:
     handle_offset: [-0.03, -0.08, 0.0]  # from the panel centre, towards the robot
     rgba: [0.30, 0.55, 0.80, 1.0]
     handle_rgba: [0.15, 0.15, 0.15, 1.0]
+    grasp_pitch: 1.0                  # rad: the arm reaches the handle from above-front
 objects:
   lemon:
     shape: ellipsoid
-    size: [0.030, 0.026, 0.026]        # semi-axes
+    size: [0.030, 0.027, 0.023]        # semi-axes; the short one vertical so it rests stably
     mass: 0.10
     rgba: [0.95, 0.85, 0.15, 1.0]
     region: {center: [0.48, -0.28], half_extent: [0.04, 0.04], yaw: [-3.14159, 3.14159]}
@@ -40,7 +41,7 @@ objects:
     size: [0.028, 0.06]                # radius, half-height
     mass: 0.15
     rgba: [0.65, 0.05, 0.05, 1.0]
-    region: {center: [0.60, -0.12], half_extent: [0.03, 0.03], yaw: [0.0, 0.0]}
+    region: {center: [0.65, -0.17], half_extent: [0.03, 0.03], yaw: [0.0, 0.0]}
   cookie:
     shape: box
     size: [0.05, 0.025, 0.03]          # half-extents: a box 10 x 5 x 6 cm, grasped across y
@@ -48,10 +49,16 @@ objects:
     rgba: [0.80, 0.55, 0.25, 1.0]
     region: {center: [0.45, 0.22], half_extent: [0.03, 0.03], yaw: [-0.3, 0.3]}
   plate:
-    shape: cylinder
-    size: [0.10, 0.008]
+    shape: plate
+    size: [0.12, 0.004, 0.030, 0.008]  # radius, base half-height, rim height, rim thickness
     mass: 0.40
     rgba: [0.95, 0.95, 0.95, 1.0]
     region: {center: [0.50, 0.0], half_extent: [0.02, 0.02], yaw: [0.0, 0.0]}
 # Flat markers drawn on the table top (no collision).
 zones: []
+# The paper's four tasks of this workstation (appendix E.1), in the paper's order R1.1-R1.4.
+tasks:
+  - {name: lemon_to_plate, id: R1.1, instruction: "pick up lemon place on plate", kind: pick_place, arm: right, target: lemon, destination: plate}
+  - {name: coke_to_plate, id: R1.2, instruction: "pick up coke bottle place on plate", kind: pick_place, arm: right, target: coke_bottle, destination: plate}
+  - {name: cookie_to_plate, id: R1.3, instruction: "pick up cookie place on plate", kind: pick_place, arm: left, target: cookie, destination: plate}
+  - {name: open_cabinet, id: R1.4, instruction: "slide open upper cabinet", kind: slide_open, arm: left, target: cabinet_door, destination: open}

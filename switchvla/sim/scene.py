@@ -23,9 +23,10 @@ _SHAPE_TYPES = {
     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
 }
 # Contact settings that let a parallel-jaw grasp hold every object: stiff, barely penetrating
-# contacts with torsional friction (condim 4) so a pinched object does not spin out.
+# contacts with torsional friction so a pinched object does not spin out, and rolling friction
+# (condim 6) so round objects do not rock forever on a flat support (measured: a lemon did).
 _OBJECT_CONTACT = dict(
-    condim=4, friction=[1.2, 0.02, 0.002], solref=[0.005, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2]
+    condim=6, friction=[1.2, 0.02, 0.002], solref=[0.005, 1.0], solimp=[0.95, 0.99, 0.001, 0.5, 2]
 )
 
 
@@ -40,9 +41,46 @@ def _look_at_quat(position: np.ndarray, target: np.ndarray) -> np.ndarray:
     return matrix_to_quat_wxyz(np.column_stack([right, up, -forward]))
 
 
+#: Number of box segments that approximate a plate's rim.
+PLATE_RIM_SEGMENTS = 16
+
+
+def _add_plate(body: mujoco.MjsBody, obj: ObjectConfig) -> None:
+    """A disc with a ring of box segments as its rim (the first geom carries the name)."""
+    radius, base_half, rim_height, rim_thickness = obj.size
+    rim_mass = 0.5 * obj.mass / PLATE_RIM_SEGMENTS
+    body.add_geom(
+        name=obj.name,
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[radius, base_half, 0.0],
+        mass=0.5 * obj.mass,
+        rgba=list(obj.rgba),
+        group=SCENE_GEOM_GROUP,
+        **_OBJECT_CONTACT,
+    )
+    ring = radius - 0.5 * rim_thickness
+    half_length = ring * np.tan(np.pi / PLATE_RIM_SEGMENTS) + 0.5 * rim_thickness
+    for k in range(PLATE_RIM_SEGMENTS):
+        angle = 2 * np.pi * k / PLATE_RIM_SEGMENTS
+        body.add_geom(
+            name=f"{obj.name}_rim{k}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.5 * rim_thickness, half_length, 0.5 * rim_height],
+            pos=[ring * np.cos(angle), ring * np.sin(angle), base_half + 0.5 * rim_height],
+            quat=[np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)],
+            mass=rim_mass,
+            rgba=list(obj.rgba),
+            group=SCENE_GEOM_GROUP,
+            **_OBJECT_CONTACT,
+        )
+
+
 def _add_object(world: mujoco.MjSpec, obj: ObjectConfig, height: float) -> None:
     body = world.worldbody.add_body(name=obj.name, pos=[0.0, 0.0, height + obj.half_height])
     body.add_freejoint(name=obj.name)
+    if obj.shape == "plate":
+        _add_plate(body, obj)
+        return
     size = list(obj.size) + [0.0] * (3 - len(obj.size))
     body.add_geom(
         name=obj.name,

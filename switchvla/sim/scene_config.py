@@ -9,7 +9,10 @@ import numpy as np
 
 from robots.obstacles import BoxObstacle
 
-SHAPES = ("box", "cylinder", "ellipsoid", "sphere")
+#: Object shapes; `size` means: box half-extents (x, y, z); cylinder (radius, half-height);
+#: ellipsoid semi-axes; sphere (radius,); plate (radius, base half-height, rim height,
+#: rim thickness): a disc with a raised rim that a gripper can pinch.
+SHAPES = ("box", "cylinder", "ellipsoid", "sphere", "plate")
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,7 @@ class SlidingDoorConfig:
     handle_offset: tuple[float, float, float]
     rgba: tuple[float, ...]
     handle_rgba: tuple[float, ...]
+    grasp_pitch: float = 0.0  # rad the approach to the handle is pitched down from level
 
 
 @dataclass(frozen=True)
@@ -73,8 +77,26 @@ class ObjectConfig:
 
     @property
     def half_height(self) -> float:
-        """Height of the object's centre above the table when resting upright."""
-        return float(self.size[0] if self.shape == "sphere" else self.size[-1])
+        """Height of the object's origin above the table when resting upright."""
+        if self.shape == "sphere":
+            return float(self.size[0])
+        if self.shape == "plate":
+            return float(self.size[1])
+        return float(self.size[-1])
+
+    @property
+    def top_height(self) -> float:
+        """Height of the object's top above its origin when upright."""
+        if self.shape == "plate":
+            return float(self.size[1] + self.size[2])
+        return self.half_height
+
+    @property
+    def footprint_radius(self) -> float:
+        """Radius of a circle around the object's origin that covers it seen from above."""
+        if self.shape == "box":
+            return float(np.hypot(self.size[0], self.size[1]))
+        return float(self.size[0])
 
 
 @dataclass(frozen=True)
@@ -94,6 +116,7 @@ class SceneConfig:
     sliding_doors: tuple[SlidingDoorConfig, ...]
     objects: tuple[ObjectConfig, ...]
     zones: tuple[ZoneConfig, ...]
+    task_entries: tuple[dict, ...] = ()  # typed by switchvla.tasks.spec.load_tasks
 
     @staticmethod
     def from_dict(raw: dict[str, Any]) -> SceneConfig:
@@ -134,6 +157,7 @@ class SceneConfig:
                 sliding_doors=tuple(SlidingDoorConfig(**d) for d in raw.get("sliding_doors", [])),
                 objects=tuple(objects),
                 zones=tuple(ZoneConfig(**z) for z in raw.get("zones", [])),
+                task_entries=tuple(dict(t) for t in raw.get("tasks", [])),
             )
         except KeyError as missing:
             raise ValueError(f"scene {name!r} lacks field {missing}") from None
@@ -145,6 +169,18 @@ class SceneConfig:
             if obj.name == name:
                 return obj
         raise ValueError(f"unknown object {name!r}; valid: {[o.name for o in self.objects]}")
+
+    def zone(self, name: str) -> ZoneConfig:
+        for zone in self.zones:
+            if zone.name == name:
+                return zone
+        raise ValueError(f"unknown zone {name!r}; valid: {[z.name for z in self.zones]}")
+
+    def door(self, name: str) -> SlidingDoorConfig:
+        for door in self.sliding_doors:
+            if door.name == name:
+                return door
+        raise ValueError(f"unknown door {name!r}; valid: {[d.name for d in self.sliding_doors]}")
 
     @property
     def world_from_table(self) -> np.ndarray:

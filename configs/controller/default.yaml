@@ -1,0 +1,27 @@
+# control.SafetyFilterConfig: the safety filter every command passes (keys = its fields).
+# Unknown keys and bad values fail at load with the field name and the valid choices.
+
+# QP solver (one of qpsolvers.available_solvers). daqp is the default by measurement: see
+# `python -m switchvla.bench control --json` (osqp and proxqp are 5-25x slower at equal answers).
+solver: daqp
+control_hz: 15.0
+# Position limits: distance (rad) kept from each arm joint's URDF limit.
+position_margin: 0.02
+# Fractions of the URDF velocity limits and of acceleration_limit (rad/s^2, Franka datasheet).
+velocity_factor: 1.0
+acceleration_limit: [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
+acceleration_factor: 1.0
+# m/s^2, used only by minimum-jerk paths (the filter clips grippers to their range only).
+gripper_acceleration_limit: 2.0
+# Collision avoidance between the capsule model's pairs (self, arm-arm, arm-table/fixtures).
+collision: true
+min_distance: {self: 0.01, cross: 0.03, environment: 0.005}
+detection_distance: 0.10
+collision_gain: 0.5
+max_refinements: 2
+# Measured joints farther than this (rad) from the last safe target: restart from them.
+resync_tolerance: 0.25
+arm_weight: 1.0
+gripper_weight: 1.0
+# Per-solver options over the built-in accurate ones (osqp: eps 1e-6 + polish).
+solver_options: {}

@@ -1,0 +1,1 @@
+"""Demonstration datasets: the episode record, the LeRobot v3 writer/reader, importers."""

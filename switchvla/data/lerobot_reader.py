@@ -1,0 +1,346 @@
+"""Read a dataset written by `DatasetWriter`: episode metadata, per-frame arrays, videos.
+
+Training wants all frames' low-dimensional columns at once (`arrays`) and images only for the
+frames it samples, so nothing decodes video unless asked (`video`, `load_episode`). Every file
+is checked as it is opened: a missing, truncated or inconsistent file raises `DatasetError`
+naming it.
+
+    dataset = DatasetReader("outputs/data/workstation1")
+    arrays = dataset.arrays                          # state, action, contact_state, task_index, ...
+    start, stop = dataset.episode_bounds[3]          # frames [start, stop) of episode 3
+    record = dataset.load_episode(3)                 # an EpisodeRecord, videos decoded
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from switchvla.data.entry import read_table
+from switchvla.data.episode import EpisodeRecord
+from switchvla.data.errors import DatasetError
+from switchvla.data.frames import column_array, split_object_poses
+from switchvla.data.layout import (
+    CODEBASE_VERSION,
+    EPISODES_PATH,
+    INFO_PATH,
+    SWITCHVLA_PATH,
+    TASKS_PATH,
+    data_file,
+    video_file,
+)
+from switchvla.data.lerobot_writer import LABEL_SOURCE_EXTRA, SIM_LABELS_EXTRA
+from switchvla.data.spec import DatasetSpec
+from switchvla.data.video_io import decode_video
+
+ARRAY_COLUMNS = (
+    "observation.state",
+    "action",
+    "contact_state",
+    "contact_state_sim",
+    "phase",
+    "gripper_contact",
+    "task_index",
+    "episode_index",
+    "frame_index",
+    "index",
+)
+EPISODE_COLUMNS = ("episode_index", "tasks", "length", "dataset_from_index", "dataset_to_index")
+
+
+@dataclass(frozen=True)
+class EpisodeInfo:
+    index: int
+    task: str
+    instruction: str
+    task_index: int
+    seed: int
+    scene: str
+    success: bool
+    length: int
+    from_index: int  # first frame in the dataset-wide `index`
+    to_index: int  # one past the last
+    extras: dict[str, Any]
+    contact_label: dict[str, Any]  # which labeler produced `contact_state`
+
+    @property
+    def arm(self) -> str | None:
+        return self.extras.get("arm")
+
+
+@dataclass(frozen=True)
+class FrameArrays:
+    """Every frame's low-dimensional columns, concatenated over episodes in index order."""
+
+    state: np.ndarray  # (N, D) float32
+    action: np.ndarray  # (N, D) float32
+    contact_state: np.ndarray  # (N,) int8, the current labels
+    contact_state_sim: np.ndarray  # (N,) int8, the ground truth kept by labeling
+    phase: np.ndarray  # (N,) int8
+    gripper_contact: np.ndarray  # (N, n_arms) int8
+    object_poses: np.ndarray | None  # (N, 7 * n_objects) float32
+    task_index: np.ndarray  # (N,) int64, into `DatasetReader.tasks`
+    episode_index: np.ndarray  # (N,) int64
+    frame_index: np.ndarray  # (N,) int64
+
+    def __len__(self) -> int:
+        return len(self.state)
+
+
+class DatasetReader:
+    """A LeRobotDataset-like view of one dataset folder (episodes committed to meta/info.json)."""
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        self.info = _read_json(self.root / INFO_PATH)
+        version = self.info.get("codebase_version")
+        if version != CODEBASE_VERSION:
+            raise DatasetError(
+                self.root / INFO_PATH, f"codebase_version {version!r}, expected v3.0"
+            )
+        sidecar = _read_json(self.root / SWITCHVLA_PATH)
+        try:
+            self.spec = DatasetSpec.from_dict(sidecar["spec"])
+        except (KeyError, TypeError, ValueError) as error:
+            raise DatasetError(self.root / SWITCHVLA_PATH, f"bad dataset spec ({error})") from None
+        self.home_poses = {
+            k: np.asarray(v, dtype=float) for k, v in sidecar.get("home_poses", {}).items()
+        }
+        self.tasks = self._read_tasks(int(self.info.get("total_tasks", 0)))
+        self.episodes = self._read_episodes(int(self.info.get("total_episodes", 0)))
+
+    # --- metadata -----------------------------------------------------------------------------
+    @property
+    def fps(self) -> int:
+        return self.spec.fps
+
+    @property
+    def num_episodes(self) -> int:
+        return len(self.episodes)
+
+    @property
+    def num_frames(self) -> int:
+        return self.episodes[-1].to_index if self.episodes else 0
+
+    @cached_property
+    def task_names(self) -> list[str]:
+        """The task name of each task_index (the name that goes with that instruction)."""
+        names = dict.fromkeys(range(len(self.tasks)), "")
+        for episode in self.episodes:
+            names[episode.task_index] = episode.task
+        return [names[i] for i in range(len(self.tasks))]
+
+    @cached_property
+    def episode_bounds(self) -> np.ndarray:
+        """(E, 2) int64: frames [from, to) of each episode in the dataset-wide frame order."""
+        return np.array(
+            [[e.from_index, e.to_index] for e in self.episodes], dtype=np.int64
+        ).reshape(-1, 2)
+
+    def find_episode(self, task: str, seed: int) -> int | None:
+        for episode in self.episodes:
+            if episode.task == task and episode.seed == seed:
+                return episode.index
+        return None
+
+    # --- frames -------------------------------------------------------------------------------
+    def episode_table(self, index: int, columns: list[str] | None = None) -> pa.Table:
+        episode = self.episodes[index]
+        path = data_file(self.root, index, self.spec.chunks_size)
+        table = read_table(path, columns)
+        if table.num_rows != episode.length:
+            raise DatasetError(path, f"{table.num_rows} rows, meta says {episode.length} frames")
+        return table
+
+    @cached_property
+    def arrays(self) -> FrameArrays:
+        """All frames' columns (read once, cached); no video is decoded."""
+        columns = list(ARRAY_COLUMNS)
+        if self.spec.object_names:
+            columns.append("observation.object_poses")
+        parts: dict[str, list[np.ndarray]] = {c: [] for c in columns}
+        for episode in self.episodes:
+            table = self.episode_table(episode.index, columns)
+            for column in columns:
+                parts[column].append(column_array(table, column))
+        n_joints, n_arms = len(self.spec.joint_names), len(self.spec.arm_names)
+        empty = {
+            "observation.state": np.zeros((0, n_joints), np.float32),
+            "action": np.zeros((0, n_joints), np.float32),
+            "gripper_contact": np.zeros((0, n_arms), np.int8),
+            "observation.object_poses": np.zeros((0, 7 * len(self.spec.object_names)), np.float32),
+        }
+
+        def joined(column: str) -> np.ndarray:
+            if parts[column]:
+                return np.concatenate(parts[column])
+            return empty.get(column, np.zeros(0, np.int64))
+
+        return FrameArrays(
+            state=joined("observation.state"),
+            action=joined("action"),
+            contact_state=joined("contact_state"),
+            contact_state_sim=joined("contact_state_sim"),
+            phase=joined("phase"),
+            gripper_contact=joined("gripper_contact"),
+            object_poses=joined("observation.object_poses") if self.spec.object_names else None,
+            task_index=joined("task_index"),
+            episode_index=joined("episode_index"),
+            frame_index=joined("frame_index"),
+        )
+
+    def __len__(self) -> int:
+        return self.num_frames
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        """One frame's low-dimensional values (no images: use `video`) and its instruction."""
+        if not -self.num_frames <= index < self.num_frames:
+            raise IndexError(f"frame {index} out of range for {self.num_frames} frames")
+        arrays = self.arrays
+        item = {
+            "observation.state": arrays.state[index],
+            "action": arrays.action[index],
+            "contact_state": arrays.contact_state[index],
+            "contact_state_sim": arrays.contact_state_sim[index],
+            "phase": arrays.phase[index],
+            "gripper_contact": arrays.gripper_contact[index],
+            "task_index": arrays.task_index[index],
+            "episode_index": arrays.episode_index[index],
+            "frame_index": arrays.frame_index[index],
+            "task": self.tasks[int(arrays.task_index[index])],
+        }
+        if arrays.object_poses is not None:
+            item["observation.object_poses"] = arrays.object_poses[index]
+        return item
+
+    # --- videos and whole episodes ------------------------------------------------------------
+    def video(self, index: int, camera: str) -> np.ndarray:
+        """(T, H, W, 3) uint8 frames of one camera of one episode (decoded now)."""
+        if camera not in self.spec.cameras:
+            raise ValueError(f"unknown camera {camera!r}; valid: {list(self.spec.cameras)}")
+        path = video_file(self.root, camera, index, self.spec.chunks_size)
+        return decode_video(path, self.episodes[index].length, (*self.spec.image_size, 3))
+
+    def load_episode(
+        self, index: int, cameras: tuple[str, ...] | list[str] | None = None
+    ) -> EpisodeRecord:
+        """Episode `index` as an EpisodeRecord; `cameras` limits the videos decoded (None: all).
+
+        `extras` gains the ground-truth labels (`contact_state_sim`) and the label source
+        (`contact_label`); the writer takes both back from there if the record is re-written.
+        """
+        episode = self.episodes[index]
+        table = self.episode_table(index)
+        chosen = self.spec.cameras if cameras is None else tuple(cameras)
+        extras = dict(episode.extras)
+        extras[SIM_LABELS_EXTRA] = column_array(table, "contact_state_sim").astype(np.int8)
+        extras[LABEL_SOURCE_EXTRA] = dict(episode.contact_label)
+        poses = (
+            split_object_poses(
+                column_array(table, "observation.object_poses"), self.spec.object_names
+            )
+            if self.spec.object_names
+            else {}
+        )
+        return EpisodeRecord(
+            scene=episode.scene,
+            task=episode.task,
+            instruction=episode.instruction,
+            seed=episode.seed,
+            fps=float(self.spec.fps),
+            images={camera: self.video(index, camera) for camera in chosen},
+            state=column_array(table, "observation.state"),
+            action=column_array(table, "action"),
+            contact_state=column_array(table, "contact_state").astype(np.int8),
+            object_poses=poses,
+            gripper_contact=column_array(table, "gripper_contact").astype(np.int8),
+            phase=column_array(table, "phase").astype(np.int8),
+            success=episode.success,
+            extras=extras,
+        )
+
+    # --- opening ------------------------------------------------------------------------------
+    def _read_episodes(self, total: int) -> list[EpisodeInfo]:
+        if total == 0:
+            return []
+        path = self.root / EPISODES_PATH
+        table = read_table(path)
+        missing = [c for c in EPISODE_COLUMNS if c not in table.column_names]
+        if missing:
+            raise DatasetError(path, f"episodes metadata lacks columns {missing}")
+        if table.num_rows < total:
+            raise DatasetError(
+                path,
+                f"{table.num_rows} episodes, info.json says {total}: reopen with DatasetWriter",
+            )
+        rows = table.slice(0, total).to_pylist()  # rows past `total` are not committed yet
+        episodes = []
+        for i, row in enumerate(rows):
+            frames_so_far = episodes[-1].to_index if episodes else 0
+            if row["episode_index"] != i or row["dataset_from_index"] != frames_so_far:
+                raise DatasetError(
+                    path,
+                    f"row {i} is episode {row['episode_index']} from frame "
+                    f"{row['dataset_from_index']}; expected {i} from {frames_so_far}",
+                )
+            try:
+                episodes.append(
+                    EpisodeInfo(
+                        index=i,
+                        task=row.get("task_name") or row["tasks"][0],
+                        instruction=row["tasks"][0],
+                        task_index=self._task_index(path, row["tasks"][0]),
+                        seed=int(row.get("seed") or 0),
+                        scene=row.get("scene") or self.spec.scene,
+                        success=bool(row.get("success", True)),
+                        length=int(row["length"]),
+                        from_index=int(row["dataset_from_index"]),
+                        to_index=int(row["dataset_to_index"]),
+                        extras=json.loads(row.get("extras") or "{}"),
+                        contact_label=json.loads(row.get("contact_label") or "{}"),
+                    )
+                )
+            except (ValueError, TypeError, IndexError) as error:
+                raise DatasetError(path, f"bad row for episode {i} ({error})") from None
+        return episodes
+
+    def _read_tasks(self, total: int) -> list[str]:
+        if total == 0:
+            return []
+        path = self.root / TASKS_PATH
+        table = read_table(path)
+        if "task_index" not in table.column_names or "task" not in table.column_names:
+            raise DatasetError(path, f"tasks table has columns {table.column_names}")
+        tasks = dict(
+            zip(
+                table.column("task_index").to_pylist(),
+                table.column("task").to_pylist(),
+                strict=True,
+            )
+        )
+        if sorted(tasks) != list(range(len(tasks))) or len(tasks) < total:
+            raise DatasetError(path, f"task indices {sorted(tasks)}; info.json says {total} tasks")
+        return [tasks[i] for i in range(len(tasks))]
+
+    def _task_index(self, path: Path, instruction: str) -> int:
+        if instruction not in self.tasks:
+            raise DatasetError(path, f"task {instruction!r} is not in {TASKS_PATH}")
+        return self.tasks.index(instruction)
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise DatasetError(path, "file missing")
+    try:
+        payload = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as error:
+        raise DatasetError(path, f"not valid JSON ({error})") from None
+    if not isinstance(payload, dict):
+        raise DatasetError(path, "not a JSON object")
+    return payload

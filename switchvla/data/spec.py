@@ -1,0 +1,184 @@
+"""What a dataset holds, fixed when it is created: robot layout, cameras, objects, rate.
+
+The spec is stored in `meta/switchvla.json` (LeRobot ignores it) and turned into the LeRobot
+`features` of `meta/info.json`. Reopening a dataset with a different spec is an error that names
+the fields that differ, so a resumed collection cannot silently mix layouts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from switchvla.data.episode import EpisodeRecord
+from switchvla.data.layout import MAX_CHUNKS_SIZE, image_key
+
+POSE_NAMES = ("x", "y", "z", "qw", "qx", "qy", "qz")
+#: Per-frame columns LeRobot itself adds to every dataset.
+INDEX_FEATURES = {
+    "timestamp": {"dtype": "float32", "shape": [1], "names": None},
+    "frame_index": {"dtype": "int64", "shape": [1], "names": None},
+    "episode_index": {"dtype": "int64", "shape": [1], "names": None},
+    "index": {"dtype": "int64", "shape": [1], "names": None},
+    "task_index": {"dtype": "int64", "shape": [1], "names": None},
+}
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    scene: str
+    joint_names: tuple[str, ...]  # state/action columns, e.g. the robot's 16 command names
+    cameras: tuple[str, ...]
+    image_size: tuple[int, int]  # (height, width), the same for every camera
+    object_names: tuple[str, ...] = ()
+    arm_names: tuple[str, ...] = ("left", "right")
+    fps: int = 15
+    robot_type: str = "dual_panda"
+    chunks_size: int = MAX_CHUNKS_SIZE
+
+    def __post_init__(self) -> None:
+        for name in ("joint_names", "cameras", "object_names", "arm_names"):
+            object.__setattr__(self, name, tuple(str(v) for v in getattr(self, name)))
+        object.__setattr__(self, "image_size", tuple(int(v) for v in self.image_size))
+        self.validate()
+
+    def validate(self) -> None:
+        """Bad layouts fail here, naming the field, before any file is written."""
+        for name in ("joint_names", "cameras", "object_names", "arm_names"):
+            values = getattr(self, name)
+            if len(set(values)) != len(values):
+                raise ValueError(f"dataset spec {name} has duplicates: {list(values)}")
+        if not self.joint_names:
+            raise ValueError("dataset spec joint_names is empty")
+        if not self.cameras:
+            raise ValueError("dataset spec cameras is empty")
+        if not self.arm_names or len(self.arm_names) > len(self.joint_names):
+            raise ValueError(f"dataset spec arm_names {list(self.arm_names)} invalid")
+        height, width = self.image_size
+        if len(self.image_size) != 2 or height < 2 or width < 2 or height % 2 or width % 2:
+            raise ValueError(
+                f"dataset spec image_size {self.image_size} invalid: (height, width), even, "
+                ">= 2 (H.264 with yuv420p needs even sizes)"
+            )
+        if not isinstance(self.fps, int) or self.fps <= 0:
+            raise ValueError(f"dataset spec fps {self.fps!r} invalid: a positive integer")
+        if not 1 <= self.chunks_size <= MAX_CHUNKS_SIZE:
+            raise ValueError(
+                f"dataset spec chunks_size {self.chunks_size} not in 1..{MAX_CHUNKS_SIZE}"
+            )
+
+    @staticmethod
+    def for_episode(
+        episode: EpisodeRecord, joint_names: tuple[str, ...] | list[str], **overrides: Any
+    ) -> DatasetSpec:
+        """The spec fitting `episode` (cameras, image size, objects); the rest from `overrides`."""
+        first = next(iter(episode.images.values()))
+        values: dict[str, Any] = {
+            "scene": episode.scene,
+            "joint_names": tuple(joint_names),
+            "cameras": tuple(episode.images),
+            "image_size": tuple(first.shape[1:3]),
+            "object_names": tuple(episode.object_poses),
+            "fps": int(round(episode.fps)),
+        }
+        values.update(overrides)
+        return DatasetSpec(**values)
+
+    # --- serialisation ------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @staticmethod
+    def from_dict(raw: dict[str, Any]) -> DatasetSpec:
+        known = {f.name for f in fields(DatasetSpec)}
+        unknown = sorted(set(raw) - known)
+        if unknown:
+            raise ValueError(f"dataset spec has unknown fields {unknown}; known: {sorted(known)}")
+        return DatasetSpec(**raw)
+
+    def differences(self, other: DatasetSpec) -> list[str]:
+        return [f.name for f in fields(self) if getattr(self, f.name) != getattr(other, f.name)]
+
+    # --- the LeRobot view ---------------------------------------------------------------------
+    @property
+    def gripper_columns(self) -> dict[str, int]:
+        """Arm -> state column of its gripper: the last `n_arms` columns, in arm order."""
+        first = len(self.joint_names) - len(self.arm_names)
+        return {arm: first + i for i, arm in enumerate(self.arm_names)}
+
+    def features(self) -> dict[str, dict[str, Any]]:
+        """The `features` of `meta/info.json`, in LeRobot's dtype/shape/names form."""
+        height, width = self.image_size
+        features: dict[str, dict[str, Any]] = {}
+        for camera in self.cameras:
+            features[image_key(camera)] = {
+                "dtype": "video",
+                "shape": [height, width, 3],
+                "names": ["height", "width", "channels"],
+                "info": {
+                    "video.height": height,
+                    "video.width": width,
+                    "video.codec": "h264",
+                    "video.pix_fmt": "yuv420p",
+                    "video.is_depth_map": False,
+                    "video.fps": self.fps,
+                    "video.channels": 3,
+                    "has_audio": False,
+                },
+            }
+        n = len(self.joint_names)
+        features["observation.state"] = {
+            "dtype": "float32",
+            "shape": [n],
+            "names": list(self.joint_names),
+        }
+        features["action"] = {"dtype": "float32", "shape": [n], "names": list(self.joint_names)}
+        if self.object_names:
+            names = [f"{obj}.{p}" for obj in self.object_names for p in POSE_NAMES]
+            features["observation.object_poses"] = {
+                "dtype": "float32",
+                "shape": [len(names)],
+                "names": names,
+            }
+        features["contact_state"] = {"dtype": "int8", "shape": [1], "names": None}
+        features["contact_state_sim"] = {"dtype": "int8", "shape": [1], "names": None}
+        features["phase"] = {"dtype": "int8", "shape": [1], "names": None}
+        features["gripper_contact"] = {
+            "dtype": "int8",
+            "shape": [len(self.arm_names)],
+            "names": list(self.arm_names),
+        }
+        features.update({k: dict(v) for k, v in INDEX_FEATURES.items()})
+        return features
+
+    def check_episode(self, episode: EpisodeRecord) -> None:
+        """An episode that does not fit the dataset fails before anything is written."""
+        episode.validate()
+        where = f"episode {episode.task}/{episode.seed}"
+        if set(episode.images) != set(self.cameras):
+            raise ValueError(
+                f"{where}: cameras {sorted(episode.images)}; dataset has {sorted(self.cameras)}"
+            )
+        for camera, frames in episode.images.items():
+            if frames.shape[1:] != (*self.image_size, 3):
+                raise ValueError(
+                    f"{where}: images.{camera} frames are {frames.shape[1:]}; dataset has "
+                    f"{(*self.image_size, 3)}"
+                )
+        if episode.state.shape[1:] != (len(self.joint_names),):
+            raise ValueError(
+                f"{where}: state has {episode.state.shape[1:]} columns; dataset has "
+                f"{len(self.joint_names)}"
+            )
+        if set(episode.object_poses) != set(self.object_names):
+            raise ValueError(
+                f"{where}: object_poses {sorted(episode.object_poses)}; dataset has "
+                f"{sorted(self.object_names)}"
+            )
+        if episode.gripper_contact.shape[1:] != (len(self.arm_names),):
+            raise ValueError(
+                f"{where}: gripper_contact has {episode.gripper_contact.shape[1:]} columns; arms "
+                f"{list(self.arm_names)}"
+            )
+        if int(round(episode.fps)) != self.fps:
+            raise ValueError(f"{where}: fps {episode.fps}; dataset has {self.fps}")

@@ -1,0 +1,76 @@
+"""Per-feature statistics (min/max/mean/std/count) as LeRobot's `meta/stats.json` holds them.
+
+Each episode's stats are computed once, when it is written, and stored with it; the dataset's
+stats are aggregated from those (exactly, by pooled mean and variance), so refreshing the
+metadata after an episode never re-reads earlier episodes' frames or videos.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+Stats = dict[str, list]
+#: Frames per episode and camera that image stats look at (LeRobot samples too).
+IMAGE_STATS_FRAMES = 32
+
+
+def array_stats(values: np.ndarray) -> Stats:
+    """Stats over frames of an (N,) or (N, D) array; per column, shape (D,) ((1,) for scalars)."""
+    data = np.asarray(values, dtype=np.float64)
+    data = data.reshape(len(data), -1)
+    if len(data) == 0:
+        raise ValueError("stats of an empty array")
+    return {
+        "min": data.min(axis=0).tolist(),
+        "max": data.max(axis=0).tolist(),
+        "mean": data.mean(axis=0).tolist(),
+        "std": data.std(axis=0).tolist(),
+        "count": [len(data)],
+    }
+
+
+def image_stats(frames: np.ndarray, max_frames: int = IMAGE_STATS_FRAMES) -> Stats:
+    """Per-channel stats of (T, H, W, 3) uint8 frames scaled to [0, 1], shaped (3, 1, 1)."""
+    picks = np.unique(
+        np.linspace(0, len(frames) - 1, min(max_frames, len(frames))).round().astype(int)
+    )
+    pixels = frames[picks].reshape(-1, frames.shape[-1]).astype(np.float64) / 255.0
+    raw = array_stats(pixels)
+
+    def shaped(values: list) -> list:
+        return [[[v]] for v in values]
+
+    return {
+        "min": shaped(raw["min"]),
+        "max": shaped(raw["max"]),
+        "mean": shaped(raw["mean"]),
+        "std": shaped(raw["std"]),
+        "count": [len(picks)],
+    }
+
+
+def aggregate_stats(per_episode: Iterable[Mapping[str, Stats]]) -> dict[str, Stats]:
+    """Combine episodes' stats feature by feature: pooled mean and variance, overall min/max."""
+    grouped: dict[str, list[Stats]] = {}
+    for episode in per_episode:
+        for feature, stats in episode.items():
+            grouped.setdefault(feature, []).append(stats)
+    return {feature: _pool(items) for feature, items in grouped.items()}
+
+
+def _pool(items: list[Stats]) -> Stats:
+    counts = np.array([s["count"][0] for s in items], dtype=np.float64)
+    means = np.array([s["mean"] for s in items], dtype=np.float64)
+    stds = np.array([s["std"] for s in items], dtype=np.float64)
+    weights = (counts / counts.sum()).reshape((-1,) + (1,) * (means.ndim - 1))
+    mean = (weights * means).sum(axis=0)
+    variance = (weights * (stds**2 + (means - mean) ** 2)).sum(axis=0)
+    return {
+        "min": np.min([s["min"] for s in items], axis=0).tolist(),
+        "max": np.max([s["max"] for s in items], axis=0).tolist(),
+        "mean": mean.tolist(),
+        "std": np.sqrt(np.maximum(variance, 0.0)).tolist(),
+        "count": [int(counts.sum())],
+    }

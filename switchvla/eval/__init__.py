@@ -1,0 +1,1 @@
+"""Switch-injection evaluation: scenarios, the trial judge, the closed-loop runner."""

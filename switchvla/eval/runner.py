@@ -1,0 +1,92 @@
+"""Closed-loop trials: a policy drives the environment at 15 Hz through the safety filter while
+the judge watches and sends each new instruction when its trigger fires."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from switchvla.config import AppConfig
+from switchvla.eval.judge import ScenarioJudge, TrialResult
+from switchvla.eval.scenario import Scenario
+from switchvla.policy.interface import Policy
+from switchvla.sim.env import WorkstationEnv
+
+
+@dataclass
+class StepLog:
+    step: int
+    instruction: str
+    behavior: int
+    contact_probability: float
+    filter_active: list[str]
+    filter_moved: float
+    policy_ms: float
+
+
+@dataclass
+class Trial:
+    result: TrialResult
+    seed: int
+    log: list[StepLog] = field(default_factory=list)
+    frames: list[np.ndarray] = field(default_factory=list)
+    unsafe_commands_executed: int = 0
+    collisions: int = 0
+
+
+def tcp_locator(env: WorkstationEnv):
+    """TCP positions from the controller's kinematics at the measured joints."""
+    kinematics = env.kinematics
+
+    def locate(obs, arm: str) -> np.ndarray:
+        index = env.robot.arm_index(arm)
+        kinematics.forward(obs.joint_positions)
+        return kinematics.frame_pose(kinematics.tcp_frames[index])[:3, 3]
+
+    return locate
+
+
+def run_trial(
+    env: WorkstationEnv,
+    policy: Policy,
+    scenario: Scenario,
+    config: AppConfig,
+    seed: int,
+    record_frames: bool = False,
+) -> Trial:
+    obs = env.reset(seed, object_xy_yaw=scenario.object_poses or None)
+    policy.reset()
+    judge = ScenarioJudge(
+        scenario, config.tasks, config.scene, config.criteria, tcp_locator(env), env.sim.control_hz
+    )
+    trial = Trial(result=judge.result, seed=seed)
+    lower, upper = env.robot.command_lower, env.robot.command_upper
+    while not judge.done:
+        instruction = judge.instruction
+        out = policy.step(obs, instruction)
+        obs = env.step(out.action)
+        executed = env.target
+        if (
+            not np.all(np.isfinite(executed))
+            or np.any(executed < lower - 1e-9)
+            or np.any(executed > upper + 1e-9)
+        ):
+            trial.unsafe_commands_executed += 1
+        trial.collisions += len(env.robot_contacts())
+        report = env.last_filter_report
+        trial.log.append(
+            StepLog(
+                step=judge.step,
+                instruction=instruction,
+                behavior=int(out.behavior),
+                contact_probability=float(out.contact_probability),
+                filter_active=list(getattr(report, "active", []) or []),
+                filter_moved=float(getattr(report, "moved", 0.0) or 0.0),
+                policy_ms=float(out.timing_ms.get("step", 0.0)),
+            )
+        )
+        if record_frames and obs.images:
+            trial.frames.append(np.concatenate([obs.images[c] for c in env.camera_names], axis=1))
+        judge.update(obs)
+    return trial

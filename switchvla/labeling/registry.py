@@ -1,0 +1,38 @@
+"""Labelers by name, built from `configs/labeling/<name>.yaml` plus command-line overrides."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from switchvla.labeling.base import DEFAULT_ARMS, Labeler
+from switchvla.labeling.config import build, load_yaml
+from switchvla.labeling.gripper import GripperLabeler
+from switchvla.labeling.noisy_oracle import NoisyOracleLabeler
+from switchvla.labeling.sim import SimLabeler
+from switchvla.labeling.vlm import VLMConfig, VLMLabeler
+
+LABELERS = ("sim", "gripper", "vlm", "noisy_oracle")
+
+
+def make_labeler(
+    name: str,
+    *,
+    arms: tuple[str, ...] = DEFAULT_ARMS,
+    config_path: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Labeler:
+    """Labeler `name` from its config file, then `overrides` (None values skipped)."""
+    if name not in LABELERS:
+        raise ValueError(f"unknown labeler {name!r}; valid: {list(LABELERS)}")
+    raw = load_yaml(name, config_path)
+    raw.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    where = f"labeler {name}"
+    if name == "sim":
+        return build(SimLabeler, raw, where)
+    if name == "gripper":
+        return dataclasses.replace(build(GripperLabeler, raw, where), arms=tuple(arms))
+    if name == "noisy_oracle":
+        return build(NoisyOracleLabeler, raw, where)
+    return VLMLabeler(config=build(VLMConfig, raw, where), arms=tuple(arms))

@@ -1,0 +1,1 @@
+"""Policies: the interface every policy (learned or scripted) implements, and SwitchVLA."""

@@ -1,0 +1,1 @@
+"""The eight tasks of the two workstations: specs, phase tracking, success and failures."""
