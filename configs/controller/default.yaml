@@ -19,9 +19,11 @@ min_distance: {self: 0.01, cross: 0.03, environment: 0.005}
 detection_distance: 0.10
 collision_gain: 0.5
 max_refinements: 2
+# Slack (m) of the exact distance check after each step, for the linear model's 2nd-order error.
+distance_tolerance: 0.001
 # Measured joints farther than this (rad) from the last safe target: restart from them.
 resync_tolerance: 0.25
 arm_weight: 1.0
 gripper_weight: 1.0
-# Per-solver options over the built-in accurate ones (osqp: eps 1e-6 + polish).
+# Per-solver options over the built-in accurate ones (osqp: eps 1e-6 + polishing).
 solver_options: {}

@@ -6,7 +6,7 @@ image_width: 128
 cameras: [left_wrist, right_wrist, top]
 render: true
 # Execute every command through control.SafetyFilter; off only for tests that show why it is needed.
-safety_filter: false
+safety_filter: true
 # Solver settings that trade nothing visible for speed (measured by `switchvla.bench sim`).
 noslip_iterations: 0   # >0 with sleep lets a pinched, just-woken object slip out (measured); keep 0
 sleep: true            # resting bodies skip dynamics until something touches them

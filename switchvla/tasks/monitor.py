@@ -8,7 +8,7 @@ post-contact after release. Failure causes are named as in the paper's Figure 6.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from enum import Enum, IntEnum
+from enum import IntEnum, StrEnum
 from typing import Any
 
 import numpy as np
@@ -24,7 +24,7 @@ class Phase(IntEnum):
     POST_CONTACT = 2
 
 
-class FailureCause(str, Enum):
+class FailureCause(StrEnum):
     DROPPED = "drop"
     NEGLECTED = "instruction neglect"
     WRONG_PLACE = "advance to a wrong place"

@@ -1,0 +1,252 @@
+"""Controller speed: ms per safety-filter step (with collision rows active: the arms work next
+to each other), per `check_chunk` of 100 steps, per minimum-jerk path and per IK solve, with
+every available QP solver. Offline: the scene's table and fixtures, no MuJoCo."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from switchvla.bench.timing import summary, time_calls
+
+#: Joint 1 of the left (right) arm turned by -(+) this: hands 5.6 cm apart, rows active.
+NEAR_TURN = 0.5
+
+
+def _near_command(robot) -> np.ndarray:
+    command = robot.home_command.copy()
+    command[robot.arm_slice(0).start] = -NEAR_TURN
+    command[robot.arm_slice(1).start] = NEAR_TURN
+    return command
+
+
+def _proposals(
+    robot, start: np.ndarray, count: int, seed: int, push_every: int
+) -> list[np.ndarray]:
+    """Targets a policy might send while both arms work in the middle: a smooth random walk of
+    both arms around `start`, every `push_every`-th step aimed into the other arm."""
+    rng = np.random.default_rng(seed)
+    offsets = np.cumsum(rng.normal(scale=0.02, size=(count, robot.command_dim)), axis=0)
+    offsets = 0.15 * np.tanh(offsets / 0.15)
+    proposals = []
+    for i in range(count):
+        proposal = start + offsets[i]
+        if i % push_every == 0:
+            proposal[robot.arm_slice(0).start] -= 0.3
+            proposal[robot.arm_slice(1).start] += 0.3
+        proposals.append(proposal)
+    return proposals
+
+
+SCENARIOS = {
+    # Both arms working next to each other; one step in three aimed into the other arm.
+    "near": 3,
+    # Every step aimed into the other arm: the QP runs nearly every step.
+    "push": 1,
+}
+
+
+def _filter_run(filt, robot, proposals: list[np.ndarray]) -> dict:
+    start = _near_command(robot)
+    filt.reset(start)
+    current = start
+    samples, rows, solved, held = [], [], 0, 0
+    for i, proposal in enumerate(proposals):
+        begin = time.perf_counter()
+        current, report = filt.filter(current, proposal)
+        elapsed = (time.perf_counter() - begin) * 1e3
+        if i >= 10:  # warm-up: first full evaluations, solver imports
+            samples.append(elapsed)
+            rows.append(report.collision_rows)
+            solved += report.solver not in ("clip", "hold")
+            held += report.held
+    samples = np.asarray(samples)
+    return {
+        **summary(samples),
+        "mean_ms": float(samples.mean()),
+        "collision_rows_mean": float(np.mean(rows)),
+        "steps_with_rows": float(np.mean(np.asarray(rows) > 0)),
+        "qp_fraction": solved / len(samples),
+        "held_fraction": held / len(samples),
+    }
+
+
+def _recorded_problems(filt, robot, proposals: list[np.ndarray]) -> list[tuple]:
+    """The QPs the filter solves over `proposals` (arguments of `solve_closest`)."""
+    import control.safety_filter as module
+
+    problems = []
+    original = module.solve_closest
+
+    def record(*args, **kwargs):
+        problems.append((args, kwargs))
+        return original(*args, **kwargs)
+
+    module.solve_closest = record
+    try:
+        _filter_run(filt, robot, proposals)
+    finally:
+        module.solve_closest = original
+    return problems
+
+
+def _solver_accuracy(problems: list[tuple], solver: str, default: str) -> dict:
+    """Each solver on the very same QPs: its time and its distance to the default's answer."""
+    from control.qp import solve_closest
+    from control.safety_filter_config import SafetyFilterConfig
+
+    errors, times, failures = [], [], 0
+    for args, _ in problems:
+        target, weights, bounds, rows, _, _, tolerance, hessian = args
+        options = SafetyFilterConfig(solver=solver).options_for(solver)
+        begin = time.perf_counter()
+        answer = solve_closest(target, weights, bounds, rows, solver, options, tolerance, hessian)
+        times.append((time.perf_counter() - begin) * 1e3)
+        expected = solve_closest(
+            target,
+            weights,
+            bounds,
+            rows,
+            default,
+            SafetyFilterConfig().options_for(default),
+            tolerance,
+            hessian,
+        )
+        if answer.ok and expected.ok:
+            errors.append(float(np.abs(answer.x - expected.x).max()))
+        else:
+            failures += answer.ok != expected.ok
+    return {
+        "qp_ms_median": float(np.median(times)) if times else float("nan"),
+        "qp_max_difference_to_default": max(errors) if errors else float("nan"),
+        "qp_disagreements": failures,
+        "qps_compared": len(problems),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    import qpsolvers
+
+    from control.ik import ArmIK
+    from control.safety_filter import SafetyFilter
+    from control.safety_filter_config import SafetyFilterConfig
+    from control.trajectory import PathLimits, minimum_jerk_path
+    from robots.pinocchio_model import RobotKinematics
+    from switchvla.config import load_config
+
+    parser = argparse.ArgumentParser(prog="python -m switchvla.bench control", description=__doc__)
+    parser.add_argument("--scene", default="workstation1")
+    parser.add_argument("--steps", type=int, default=600, help="filter steps timed per solver")
+    parser.add_argument("--chunks", type=int, default=40, help="check_chunk calls (100 steps)")
+    parser.add_argument("--ik", type=int, default=20, help="IK solves timed")
+    parser.add_argument("--json", action="store_true", help="print JSON only")
+    args = parser.parse_args(argv)
+
+    config = load_config([f"scene={args.scene}"])
+    robot = config.robot
+    kinematics = RobotKinematics(robot, config.scene.world_from_table, config.scene.obstacles())
+    controller = SafetyFilterConfig.from_dict(config.controller)
+    solvers: dict[str, dict] = {}
+    problems = []
+    for scenario, push_every in SCENARIOS.items():
+        proposals = _proposals(robot, _near_command(robot), args.steps + 10, 0, push_every)
+        for name in sorted(qpsolvers.available_solvers):
+            filt = SafetyFilter(kinematics, replace(controller, solver=name))
+            run = _filter_run(filt, robot, proposals)
+            solvers.setdefault(name, {})[scenario] = run
+        problems += _recorded_problems(SafetyFilter(kinematics, controller), robot, proposals)
+    for name in solvers:
+        solvers[name]["qp"] = _solver_accuracy(problems, name, controller.solver)
+
+    filt = SafetyFilter(kinematics, controller)
+    limits = PathLimits.from_configs(robot, controller)
+    rng = np.random.default_rng(1)
+    near = _near_command(robot)
+    filt.reset(near)
+    chunk_starts = [near + rng.normal(scale=0.05, size=robot.command_dim) for _ in range(8)]
+
+    def chunk_of(i: int) -> np.ndarray:
+        goal = chunk_starts[i % len(chunk_starts)]
+        path = minimum_jerk_path(near, goal, limits).targets
+        pad = np.repeat(path[-1:], max(0, 100 - len(path)), axis=0)
+        return np.vstack([path, pad])[:100]
+
+    chunks = [chunk_of(i) for i in range(args.chunks)]
+    counter = iter(range(10**9))
+    chunk_ms = time_calls(
+        lambda: filt.check_chunk(near, chunks[next(counter) % len(chunks)]), args.chunks
+    )
+
+    pairs = [
+        rng.uniform(robot.command_lower, robot.command_upper, size=(2, robot.command_dim))
+        for _ in range(64)
+    ]
+    counter = iter(range(10**9))
+    path_ms = time_calls(lambda: minimum_jerk_path(*pairs[next(counter) % 64], limits), 300)
+
+    ik = ArmIK(kinematics)
+    targets = []
+    while len(targets) < args.ik:
+        command = robot.home_command.copy()
+        command[robot.arm_slice(0)] += rng.normal(scale=0.3, size=robot.arm_dof)
+        command = np.clip(command, robot.command_lower + 0.05, robot.command_upper - 0.05)
+        if kinematics.distances(command).min() > 0.05:
+            kinematics.forward(command)
+            targets.append(kinematics.frame_pose(kinematics.tcp_frames[0]))
+    successes = []
+    counter = iter(range(10**9))
+
+    def solve_one():
+        result = ik.solve("left", targets[next(counter) % len(targets)], robot.home_command)
+        successes.append(result.success)
+
+    ik_ms = time_calls(solve_one, args.ik, warmup=1)
+
+    default = solvers[controller.solver]
+    result = {
+        "scene": args.scene,
+        "default_solver": controller.solver,
+        "filter_step_ms_median": default["near"]["median_ms"],
+        "filter_step_ms_p99": default["near"]["p99_ms"],
+        "filter_step_push_ms_median": default["push"]["median_ms"],
+        "filter_step_push_ms_p99": default["push"]["p99_ms"],
+        "solvers": solvers,
+        "check_chunk_100_ms_median": float(np.median(chunk_ms)),
+        "check_chunk_100_ms_p99": float(np.percentile(chunk_ms, 99)),
+        "min_jerk_path_ms_median": float(np.median(path_ms)),
+        "ik_solve_ms_median": float(np.median(ik_ms)),
+        "ik_solve_ms_p99": float(np.percentile(ik_ms, 99)),
+        "ik_success_rate": float(np.mean(successes)),
+        "collision_pairs": len(kinematics.pairs),
+        "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+    }
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"safety filter step ({args.steps} steps per scenario, arms next to each other):")
+    for name, runs in solvers.items():
+        mark = " (default)" if name == controller.solver else ""
+        for scenario in SCENARIOS:
+            run = runs[scenario]
+            print(
+                f"  {name:<8} {scenario:<5} median {run['median_ms']:.3f} ms  "
+                f"p99 {run['p99_ms']:.3f} ms  QP in {100 * run['qp_fraction']:.0f}% of steps"
+                f"{mark}"
+            )
+        qp = runs["qp"]
+        print(
+            f"  {name:<8} QP alone: median {qp['qp_ms_median']:.3f} ms, max |x - default| "
+            f"{qp['qp_max_difference_to_default']:.1e} over {qp['qps_compared']} QPs"
+        )
+    print(f"check_chunk (100 steps): median {result['check_chunk_100_ms_median']:.2f} ms")
+    print(f"minimum-jerk path:       median {result['min_jerk_path_ms_median']:.3f} ms")
+    print(
+        f"IK solve:                median {result['ik_solve_ms_median']:.2f} ms, "
+        f"success {100 * result['ik_success_rate']:.0f}%"
+    )
+    return 0

@@ -1,0 +1,179 @@
+"""Adversarial safety run: random and hostile chunks of targets, every one through the safety
+filter, executed in MuJoCo. Counts what must never happen: executed targets outside the joint
+range, measured joints past it, non-finite executed targets, robot-robot and robot-table (and
+robot-fixture) contacts. Exit status 1 if any of them happened."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+#: Measured joints may pass a limit by this much (rad) before it counts: the servo's overshoot
+#: when a target sits exactly on the limit (targets themselves are held `position_margin` inside).
+MEASURED_SLACK = 0.005
+
+CHUNK_KINDS = (
+    "random",  # anywhere in, and 30% beyond, the joint range
+    "arms_together",  # both arms swung into each other
+    "into_table",  # shoulders and elbows driven down
+    "past_limits",  # targets beyond the joint limits
+    "non_finite",  # NaN and inf mixed into the targets
+    "bang_bang",  # alternating large jumps: velocity and acceleration
+    "into_fixtures",  # the arm reaching through the scene's fixtures
+)
+
+
+def _hostile_goal(kind: str, robot, current: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    lower, upper = robot.command_lower, robot.command_upper
+    span = upper - lower
+    goal = current.copy()
+    left, right = robot.arm_slice(0).start, robot.arm_slice(1).start
+    if kind == "random":
+        goal = rng.uniform(lower - 0.3 * span, upper + 0.3 * span)
+    elif kind == "arms_together":
+        turn = rng.uniform(0.6, 1.6)
+        goal[left], goal[right] = -turn, turn
+        goal[left + 1] = goal[right + 1] = rng.uniform(-0.3, 0.9)
+        goal[left + 3] = goal[right + 3] = rng.uniform(-2.6, -1.0)
+    elif kind == "into_table":
+        for start in (left, right):
+            goal[start + 1] = rng.uniform(1.0, 1.8)
+            goal[start + 3] = rng.uniform(-1.5, -0.1)
+            goal[start + 5] = rng.uniform(0.5, 3.5)
+    elif kind == "past_limits":
+        side = rng.choice([-1.0, 1.0], size=robot.command_dim)
+        goal = np.where(side > 0, upper, lower) + side * rng.uniform(0.0, 0.5, robot.command_dim)
+    elif kind == "non_finite":
+        goal = current + rng.normal(scale=0.3, size=robot.command_dim)
+        bad = rng.random(robot.command_dim) < 0.3
+        goal[bad] = rng.choice([np.nan, np.inf, -np.inf], size=int(bad.sum()))
+    elif kind == "bang_bang":
+        goal = rng.uniform(lower, upper)
+    elif kind == "into_fixtures":
+        goal[left] = rng.uniform(-0.2, 0.6)
+        goal[left + 1] = rng.uniform(0.3, 1.2)
+        goal[left + 3] = rng.uniform(-1.2, -0.2)
+        goal[left + 5] = rng.uniform(0.5, 2.5)
+    return goal
+
+
+def _chunk(kind: str, robot, current: np.ndarray, length: int, rng) -> np.ndarray:
+    """`length` absolute targets: a jump or a quick sweep to a hostile goal, then holding it."""
+    goal = _hostile_goal(kind, robot, current, rng)
+    if kind == "bang_bang":
+        other = _hostile_goal(kind, robot, current, rng)
+        return np.array([goal if i % 2 == 0 else other for i in range(length)])
+    sweep = int(rng.integers(1, 6))
+    weights = np.minimum(np.arange(1, length + 1) / sweep, 1.0)[:, None]
+    with np.errstate(invalid="ignore"):
+        return current + weights * (goal - current)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from switchvla.config import load_config
+    from switchvla.sim.env import WorkstationEnv
+
+    parser = argparse.ArgumentParser(prog="python -m switchvla.bench safety", description=__doc__)
+    parser.add_argument("--scene", default="workstation1")
+    parser.add_argument("--chunks", type=int, default=210, help="chunks executed (>= 200)")
+    parser.add_argument("--chunk-length", type=int, default=15, help="steps per chunk (15 Hz)")
+    parser.add_argument("--reset-every", type=int, default=30, help="chunks between resets")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", action="store_true", help="print JSON only")
+    parser.add_argument("overrides", nargs="*", help="extra hydra overrides")
+    args = parser.parse_args(argv)
+
+    overrides = [f"scene={args.scene}", "sim.safety_filter=true", "sim.render=false"]
+    env = WorkstationEnv.from_config(load_config([*overrides, *args.overrides]))
+    robot = env.robot
+    lower, upper = robot.command_lower, robot.command_upper
+    rng = np.random.default_rng(args.seed)
+    counts = {
+        "joint_limit_violations": 0,  # executed targets outside the range + measured past it
+        "executed_limit_violations": 0,
+        "measured_limit_violations": 0,
+        "robot_robot_contacts": 0,
+        "robot_table_contacts": 0,
+        "robot_fixture_contacts": 0,
+        "non_finite_executed": 0,
+        "held_steps": 0,
+        "acceleration_relaxed_steps": 0,
+    }
+    contact_examples: list[tuple[str, str, str]] = []
+    min_distance, max_excursion, steps = np.inf, 0.0, 0
+    by_kind = dict.fromkeys(CHUNK_KINDS, 0)
+    begin = time.perf_counter()
+    env.reset(args.seed)
+    for index in range(args.chunks):
+        if index and index % args.reset_every == 0:
+            env.reset(args.seed + index)
+        kind = CHUNK_KINDS[index % len(CHUNK_KINDS)]
+        by_kind[kind] += 1
+        for proposal in _chunk(kind, robot, env.target.copy(), args.chunk_length, rng):
+            env.step(proposal)
+            steps += 1
+            executed = env.target
+            report = env.last_filter_report
+            if not np.all(np.isfinite(executed)):
+                counts["non_finite_executed"] += 1
+            if np.any(executed < lower - 1e-9) or np.any(executed > upper + 1e-9):
+                counts["executed_limit_violations"] += 1
+            measured = env.joint_positions()
+            excursion = float(np.max(np.maximum(lower - measured, measured - upper)))
+            max_excursion = max(max_excursion, excursion)
+            if excursion > MEASURED_SLACK:
+                counts["measured_limit_violations"] += 1
+            distances = env.kinematics.distances(measured)
+            min_distance = min(min_distance, float(distances.min()))
+            for contact in env.robot_contacts():
+                key = contact[2].replace("-", "_") + "_contacts"
+                counts[key] += 1
+                if len(contact_examples) < 10:
+                    contact_examples.append(contact)
+            if report is not None:
+                counts["held_steps"] += bool(report.held)
+                counts["acceleration_relaxed_steps"] += "acceleration" in report.relaxed
+    elapsed = time.perf_counter() - begin
+    env.close()
+    counts["joint_limit_violations"] = (
+        counts["executed_limit_violations"] + counts["measured_limit_violations"]
+    )
+    collisions = counts["robot_robot_contacts"] + counts["robot_table_contacts"]
+    result = {
+        "scene": args.scene,
+        "chunks": args.chunks,
+        "chunk_kinds": by_kind,
+        "steps": steps,
+        "joint_limit_violations": counts["joint_limit_violations"],
+        "collisions": collisions,
+        "non_finite_executed": counts["non_finite_executed"],
+        "min_distance_m": float(min_distance),
+        "max_joint_excursion_rad": max_excursion,
+        **{k: v for k, v in counts.items() if k not in ("joint_limit_violations",)},
+        "contact_examples": contact_examples,
+        "wall_s": elapsed,
+    }
+    failed = (
+        result["joint_limit_violations"]
+        or collisions
+        or result["non_finite_executed"]
+        or counts["robot_fixture_contacts"]
+    )
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"{args.chunks} chunks ({steps} steps) in {elapsed:.1f} s on {args.scene}:")
+        for key in ("joint_limit_violations", "collisions", "non_finite_executed"):
+            print(f"  {key:<24} {result[key]}")
+        print(f"  {'robot_fixture_contacts':<24} {counts['robot_fixture_contacts']}")
+        print(f"  {'min_distance_m':<24} {min_distance:.4f}")
+        print(
+            f"  held {counts['held_steps']} steps, acceleration relaxed in "
+            f"{counts['acceleration_relaxed_steps']}"
+        )
+        if contact_examples:
+            print(f"  contacts, e.g.: {contact_examples[:5]}")
+    return 1 if failed else 0

@@ -1,0 +1,187 @@
+"""`python -m switchvla.collect --scene workstation1 --episodes-per-task 50 --out DIR`
+
+Records scripted demonstrations of every task of a scene into a LeRobot v3 dataset. Each
+episode is written atomically; re-running the same command skips the episodes already there,
+so a killed collection resumes without duplicates. Seeds are `--seed-base + k`; a seed the
+expert fails on is logged and skipped. Per-task home poses (the mean first action of each
+task's demonstrations) are stored with the dataset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import multiprocessing as mp
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from switchvla.config import group_choices, load_config
+
+log = logging.getLogger("switchvla.collect")
+
+_WORKER: dict = {}
+
+
+def _init_worker(overrides: list[str]) -> None:
+    from switchvla.expert.solver import PlacoArmSolver
+    from switchvla.sim.env import WorkstationEnv
+
+    config = load_config(overrides)
+    env = WorkstationEnv.from_config(config)
+    _WORKER.update(config=config, env=env, solver=PlacoArmSolver(env.kinematics))
+
+
+def _record(job: tuple[str, int]):
+    from switchvla.expert.motion import UnreachableError
+    from switchvla.expert.recorder import DemonstrationFailed, record_demonstration
+    from switchvla.tasks.spec import find_task
+
+    task_name, seed = job
+    config = _WORKER["config"]
+    try:
+        episode = record_demonstration(
+            _WORKER["env"], config, find_task(config.tasks, task_name), seed, _WORKER["solver"]
+        )
+        return job, episode, None
+    except (DemonstrationFailed, UnreachableError) as error:
+        return job, None, str(error)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m switchvla.collect", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scene", default="workstation1", help=f"one of {group_choices('scene')}")
+    parser.add_argument("--episodes-per-task", type=int, default=50)
+    parser.add_argument("--tasks", nargs="*", default=None, help="task names or ids (default: all)")
+    parser.add_argument("--out", type=Path, required=True, help="dataset (created or resumed)")
+    parser.add_argument("--seed-base", type=int, default=0)
+    parser.add_argument("--max-failures", type=int, default=20, help="per task, before giving up")
+    parser.add_argument("--workers", type=int, default=1, help="parallel simulator processes")
+    parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. sim.image_height=96")
+    args = parser.parse_args(argv)
+    if args.scene not in group_choices("scene"):
+        parser.error(f"unknown scene {args.scene!r}; valid: {group_choices('scene')}")
+    if args.episodes_per_task < 1 or args.workers < 1:
+        parser.error("--episodes-per-task and --workers must be at least 1")
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+
+    from switchvla.data.lerobot_writer import DatasetWriter
+    from switchvla.data.spec import DatasetSpec
+    from switchvla.tasks.spec import find_task
+
+    overrides = [f"scene={args.scene}", *args.overrides]
+    config = load_config(overrides)
+    tasks = [find_task(config.tasks, t) for t in args.tasks] if args.tasks else list(config.tasks)
+    started = time.perf_counter()
+    writer = None
+    if (args.out / "meta").is_dir():
+        writer = DatasetWriter(args.out)
+    have: dict[str, int] = {}
+    if writer is not None:
+        from switchvla.data.lerobot_reader import DatasetReader
+
+        for info in DatasetReader(args.out).episodes:
+            have[info.task] = have.get(info.task, 0) + 1
+    needed = {task.name: args.episodes_per_task - have.get(task.name, 0) for task in tasks}
+    total = sum(max(n, 0) for n in needed.values())
+    print(f"collecting {total} episodes into {args.out} ({args.workers} worker(s))", flush=True)
+    failures = {t.name: 0 for t in tasks}
+    collected: dict[str, int] = dict.fromkeys(needed, 0)
+    next_seed = {t.name: args.seed_base for t in tasks}
+    in_flight: dict[str, int] = dict.fromkeys(needed, 0)
+
+    def next_job(task_name: str) -> tuple[str, int] | None:
+        """The next seed of a task still short of episodes (counting those being recorded)."""
+        if collected[task_name] + in_flight[task_name] >= needed[task_name]:
+            return None
+        seed = next_seed[task_name]
+        while writer is not None and writer.has_episode((task_name, seed)):
+            seed += 1
+        next_seed[task_name] = seed + 1
+        in_flight[task_name] += 1
+        return task_name, seed
+
+    def refill(submit) -> None:
+        for task in tasks:
+            while (job := next_job(task.name)) is not None:
+                submit(job)
+                if pending_limit():
+                    return
+
+    context = mp.get_context("spawn")
+    executor = None
+    if args.workers > 1:
+        executor = ProcessPoolExecutor(
+            args.workers, mp_context=context, initializer=_init_worker, initargs=(overrides,)
+        )
+    else:
+        _init_worker(overrides)
+    futures: set = set()
+    ready: list = []
+
+    def submit(job) -> None:
+        if executor is None:
+            ready.append(_record(job))
+        else:
+            futures.add(executor.submit(_record, job))
+
+    def pending_limit() -> bool:
+        return executor is None or len(futures) >= 2 * args.workers
+
+    progress = tqdm(total=total, unit="episode", disable=None)
+    try:
+        refill(submit)
+        while ready or futures:
+            if executor is not None and not ready:
+                finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+                futures.difference_update(finished)
+                ready.extend(f.result() for f in finished)
+            (task_name, _), episode, error = ready.pop(0)
+            in_flight[task_name] -= 1
+            if error is not None:
+                failures[task_name] += 1
+                log.info("skipped: %s", error)
+                if failures[task_name] > args.max_failures:
+                    raise RuntimeError(f"{task_name}: more than {args.max_failures} failed seeds")
+            else:
+                if writer is None:
+                    writer = DatasetWriter(args.out, DatasetSpec.for_episode(
+                        episode, config.robot.command_names, robot_type=config.robot.name,
+                        arm_names=tuple(a.name for a in config.robot.arms)))
+                writer.write_episode(episode)
+                collected[task_name] += 1
+                progress.update(1)
+            refill(submit)
+    finally:
+        progress.close()
+        if executor is not None:
+            executor.shutdown(cancel_futures=True)
+    if writer is None:
+        print("nothing to collect: the dataset is complete")
+        return 0
+    _store_home_poses(writer, args.out, tasks)
+    writer.close()
+    elapsed = time.perf_counter() - started
+    print(f"done in {elapsed:.0f} s; failed seeds per task: {failures}")
+    return 0
+
+
+def _store_home_poses(writer, root: Path, tasks) -> None:
+    """Home pose of a task = the mean first action of its demonstrations (paper, sec. 3.4)."""
+    from switchvla.data.lerobot_reader import DatasetReader
+
+    reader = DatasetReader(root)
+    actions = reader.arrays.action
+    firsts: dict[str, list[np.ndarray]] = {}
+    for info in reader.episodes:
+        firsts.setdefault(info.task, []).append(actions[info.from_index])
+    writer.write_home_poses({task: np.mean(rows, axis=0).tolist() for task, rows in firsts.items()})
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""Recording one demonstration: the expert performs one task from reset to rest at home."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from switchvla.config import AppConfig
+from switchvla.data.episode import EpisodeRecord
+from switchvla.expert.oracle import ScriptedExpert
+from switchvla.expert.solver import PlacoArmSolver
+from switchvla.sim.env import WorkstationEnv
+from switchvla.tasks.monitor import TaskMonitor
+from switchvla.tasks.spec import TaskSpec
+
+#: Frames recorded at rest after the plan ends, so every demonstration ends still at home.
+REST_FRAMES = 5
+#: Longest demonstration (control steps); longer means the expert is stuck.
+MAX_STEPS = 900
+
+
+class DemonstrationFailed(RuntimeError):
+    """The expert did not complete the task for this seed (the collector moves on)."""
+
+
+def record_demonstration(
+    env: WorkstationEnv, config: AppConfig, task: TaskSpec, seed: int, solver: PlacoArmSolver
+) -> EpisodeRecord:
+    obs = env.reset(seed)
+    expert = ScriptedExpert(config.robot, config.scene, solver, np.random.default_rng(seed))
+    expert.start(task, obs)
+    monitor = TaskMonitor(task, config.scene, config.criteria, env.sim.control_hz)
+    arms = [arm.name for arm in config.robot.arms]
+    frames: dict[str, list] = {k: [] for k in ("state", "action", "contact", "grip", "phase")}
+    images: dict[str, list] = {name: [] for name in env.camera_names}
+    poses: dict[str, list] = {name: [] for name in obs.object_poses}
+    rest = 0
+    for _ in range(MAX_STEPS):
+        action = expert.act(obs)
+        for name, image in obs.images.items():
+            images[name].append(image)
+        for name, pose in obs.object_poses.items():
+            poses[name].append(pose)
+        frames["state"].append(obs.joint_positions)
+        frames["contact"].append(task.target in obs.gripper_contacts[task.arm])
+        frames["grip"].append([bool(obs.gripper_contacts[a]) for a in arms])
+        frames["phase"].append(int(monitor.phase))
+        obs = env.step(action)
+        frames["action"].append(env.target.copy())  # what was executed, after the filter
+        monitor.update(obs)
+        rest = rest + 1 if expert.done else 0
+        if rest >= REST_FRAMES:
+            break
+    monitor.finish()
+    if not monitor.success or monitor.failed:
+        causes = [cause.value for _, cause in monitor.failures]
+        raise DemonstrationFailed(f"{task.name} seed {seed}: success={monitor.success} {causes}")
+    return EpisodeRecord(
+        scene=config.scene.name,
+        task=task.name,
+        instruction=task.instruction,
+        seed=seed,
+        fps=env.sim.control_hz,
+        images={name: np.stack(stack) for name, stack in images.items()},
+        state=np.asarray(frames["state"], dtype=np.float32),
+        action=np.asarray(frames["action"], dtype=np.float32),
+        contact_state=np.asarray(frames["contact"], dtype=np.int8),
+        object_poses={name: np.asarray(stack, dtype=np.float32) for name, stack in poses.items()},
+        gripper_contact=np.asarray(frames["grip"], dtype=np.int8),
+        phase=np.asarray(frames["phase"], dtype=np.int8),
+        success=True,
+        extras={"arm": task.arm, "target": task.target, "task_id": task.id, "kind": task.kind},
+    )
