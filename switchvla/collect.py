@@ -89,6 +89,11 @@ def main(argv: list[str] | None = None) -> int:
             have[info.task] = have.get(info.task, 0) + 1
     needed = {task.name: args.episodes_per_task - have.get(task.name, 0) for task in tasks}
     total = sum(max(n, 0) for n in needed.values())
+    if total <= 0:
+        if writer is not None:
+            writer.close()
+        print("nothing to collect: the dataset is complete")
+        return 0
     print(f"collecting {total} episodes into {args.out} ({args.workers} worker(s))", flush=True)
     failures = {t.name: 0 for t in tasks}
     collected: dict[str, int] = dict.fromkeys(needed, 0)

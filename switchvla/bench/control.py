@@ -145,9 +145,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chunks", type=int, default=40, help="check_chunk calls (100 steps)")
     parser.add_argument("--ik", type=int, default=20, help="IK solves timed")
     parser.add_argument("--json", action="store_true", help="print JSON only")
+    parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. controller.solver=osqp")
     args = parser.parse_args(argv)
 
-    config = load_config([f"scene={args.scene}"])
+    config = load_config([f"scene={args.scene}", *args.overrides])
     robot = config.robot
     kinematics = RobotKinematics(robot, config.scene.world_from_table, config.scene.obstacles())
     controller = SafetyFilterConfig.from_dict(config.controller)

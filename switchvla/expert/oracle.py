@@ -82,6 +82,10 @@ class ScriptedExpert:
         self._queue = deque([(t, behavior) for t in transition] + [(t, FORWARD) for t in plan])
         return BEHAVIOR_NAMES[behavior]
 
+    def hold(self) -> None:
+        """Drop the plan: keep the last target (used when no plan could be made)."""
+        self._queue.clear()
+
     def act(self, obs: Observation) -> np.ndarray:
         """The next joint target; holds the last one when the plan is done."""
         if self._queue:

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
 
 from robots.description import RobotConfig
-from switchvla.expert.motion import ArmSolver
+from switchvla.expert.motion import ArmSolver, UnreachableError
 from switchvla.expert.oracle import ADVANCE, ROLLBACK, ScriptedExpert
 from switchvla.policy.interface import PolicyOutput
 from switchvla.sim.observation import Observation
 from switchvla.sim.scene_config import SceneConfig
 from switchvla.tasks.spec import TaskSpec, find_task
+
+
+log = logging.getLogger(__name__)
 
 
 class ExpertPolicy:
@@ -43,10 +47,15 @@ class ExpertPolicy:
         started = time.perf_counter()
         if instruction != self.instruction:
             task = find_task(self.tasks, self.aliases.get(instruction, instruction))
-            if self.instruction is None:
-                self.expert.start(task, observation)
-            else:
-                self.expert.switch(task, observation)
+            try:
+                if self.instruction is None:
+                    self.expert.start(task, observation)
+                else:
+                    self.expert.switch(task, observation)
+            except UnreachableError as error:
+                # No plan: hold still (the judge will call it a halt) rather than crash a run.
+                log.warning("expert cannot plan %s: %s", task.name, error)
+                self.expert.hold()
             self.instruction = instruction
         action = self.expert.act(observation)
         task = self.expert.task

@@ -35,6 +35,7 @@ def record_demonstration(
     poses: dict[str, list] = {name: [] for name in obs.object_poses}
     rest = 0
     for _ in range(MAX_STEPS):
+        monitor.update(obs)  # the phase of frame t describes observation t
         action = expert.act(obs)
         for name, image in obs.images.items():
             images[name].append(image)
@@ -46,10 +47,10 @@ def record_demonstration(
         frames["phase"].append(int(monitor.phase))
         obs = env.step(action)
         frames["action"].append(env.target.copy())  # what was executed, after the filter
-        monitor.update(obs)
         rest = rest + 1 if expert.done else 0
         if rest >= REST_FRAMES:
             break
+    monitor.update(obs)
     monitor.finish()
     if not monitor.success or monitor.failed:
         causes = [cause.value for _, cause in monitor.failures]

@@ -86,7 +86,9 @@ class TaskScripts:
         yaw = closing_yaw(obj, yaw_of(object_pose[3:]), self._preferred_yaw(start, arm))
         rotation = top_down(yaw)
         grasp = object_pose[:3] + [0.0, 0.0, grasp_height(obj)]
-        spot = self._free_spot(task, obs) + np.asarray(v.place_offset)
+        spot, place_yaw = self._place_spot(task, obs, yaw)
+        spot = spot + np.asarray(v.place_offset)
+        place_rotation = top_down(place_yaw)
         place = np.array([*spot, plate_pose[2] + plate.size[1] + obj.half_height + 0.012])
         up = np.array([0.0, 0.0, 1.0])
         b = self._builder(start, v)
@@ -100,11 +102,11 @@ class TaskScripts:
         carry = max(grasp[2], place[2]) + v.lift_height
         carry = max(carry, self._clear_height(task, obs) + obj.half_height + 0.03)
         b.line(pose(rotation, [grasp[0], grasp[1], carry]), arm)
-        b.line(pose(rotation, [place[0], place[1], carry]), arm, speed=v.timing.free_speed)
-        b.line(pose(rotation, place), arm)
+        b.line(pose(place_rotation, [place[0], place[1], carry]), arm, speed=v.timing.free_speed)
+        b.line(pose(place_rotation, place), arm)
         b.gripper(arm, self._release_width(obj))
         b.hold(v.settle_steps)
-        b.line(pose(rotation, place + 0.10 * up), arm)
+        b.line(pose(place_rotation, place + 0.10 * up), arm)
         b.joints(self.robot.home_command, arm)
         return b.result()
 
@@ -154,36 +156,44 @@ class TaskScripts:
         b.joints(self.robot.home_command, arm)
         return b.result()
 
-    def _free_spot(self, task: TaskSpec, obs: Observation) -> np.ndarray:
-        """Where on the plate to put the object: on the acting arm's half when that is free,
-        else the candidate spot with the most clearance from what already lies on it (the
-        opening fingers need room too)."""
+    def _place_spot(
+        self, task: TaskSpec, obs: Observation, grasp_yaw: float
+    ) -> tuple[np.ndarray, float]:
+        """Where on the plate to put the object, and the hand yaw there.
+
+        An empty plate: on the acting arm's half, the hand as it grasped. An occupied plate
+        (a late switch): as far as possible from what lies on it, with the fingers closing
+        across that direction so that neither they nor the object reach towards it.
+        """
         plate = self.scene.object(task.destination)
         centre = obs.object_poses[task.destination][:2]
         obj = self.scene.object(task.target)
-        arm = self.robot.arms[self.robot.arm_index(task.arm)]
-        side = np.array([0.0, np.sign(arm.base_xyz[1]) or 1.0])
-        reach = plate.size[0] - plate.size[3] - obj.footprint_radius - 0.01
-        preferred = centre + 0.6 * reach * side
+        inner = plate.size[0] - plate.size[3]
         occupants = [
-            (obs.object_poses[o.name][:2], o.footprint_radius)
+            obs.object_poses[o.name][:2]
             for o in self.scene.objects
             if o.name not in (task.target, task.destination)
-            and np.hypot(*(obs.object_poses[o.name][:2] - centre)) < plate.size[0]
+            and np.hypot(*(obs.object_poses[o.name][:2] - centre)) < inner
         ]
         if not occupants:
-            return preferred
-        angles = np.linspace(0, 2 * np.pi, 16, endpoint=False)
-        candidates = [
-            preferred,
-            centre,
-            *(centre + reach * np.array([np.cos(a), np.sin(a)]) for a in angles),
-        ]
-
-        def clearance(spot: np.ndarray) -> float:
-            return min(np.hypot(*(spot - xy)) - r for xy, r in occupants) - obj.footprint_radius
-
-        return max(candidates, key=clearance)
+            arm = self.robot.arms[self.robot.arm_index(task.arm)]
+            side = np.array([0.0, np.sign(arm.base_xyz[1]) or 1.0])
+            reach = inner - obj.footprint_radius - 0.01
+            return centre + 0.6 * reach * side, grasp_yaw
+        away = centre - np.mean(occupants, axis=0)
+        if np.linalg.norm(away) < 1e-3:  # something sits in the middle: use the arm's side
+            arm = self.robot.arms[self.robot.arm_index(task.arm)]
+            away = np.array([0.0, np.sign(arm.base_xyz[1]) or 1.0])
+        away /= np.linalg.norm(away)
+        # Closing axis across `away`: hand y = (sin yaw, -cos yaw) is perpendicular to `away`
+        # when yaw is its heading; a box then lies with its long side along `away`.
+        extent = obj.size[0] if obj.shape == "box" else obj.footprint_radius
+        heading = float(np.arctan2(away[1], away[0]))
+        place_yaw = min(
+            (heading + k * np.pi for k in (-2, -1, 0, 1, 2)),
+            key=lambda c: abs(np.angle(np.exp(1j * (c - grasp_yaw)))),
+        )
+        return centre + (inner - extent - 0.008) * away, float(place_yaw)
 
     # --- switch behaviours -------------------------------------------------------------------
     def advance(self, command: np.ndarray, arm: int, v: Variation) -> np.ndarray:

@@ -1,0 +1,111 @@
+"""The trial judge on hand-made logs of a mid switch lemon -> cookie."""
+
+import numpy as np
+
+from switchvla.config import load_config
+from switchvla.eval.judge import ScenarioJudge
+from switchvla.eval.scenario import Scenario, Switch
+from tests.tasks.states import make_obs
+
+WS1 = load_config(["scene=workstation1"])
+LEMON = WS1.scene.object("lemon")
+COOKIE = WS1.scene.object("cookie")
+PLATE = WS1.scene.object("plate").region.center
+H = WS1.scene.table.height
+
+
+def tcp_far(obs, arm):
+    return np.array([0.0, 0.0, 2.0])
+
+
+def joints(step):
+    q = WS1.robot.home_command.copy()
+    q[0] += 0.005 * step
+    return q
+
+
+def run(frames):
+    scenario = Scenario(
+        "lemon->cookie:mid", ("lemon_to_plate", "cookie_to_plate"), (Switch("mid"),)
+    )
+    judge = ScenarioJudge(scenario, WS1.tasks, WS1.scene, WS1.criteria, tcp_far)
+    instructions = []
+    for obs in frames:
+        instructions.append(judge.instruction)
+        judge.update(obs)
+        if judge.done:
+            break
+    return judge, instructions
+
+
+def lift_lemon(start_step):
+    start = LEMON.region.center
+    z = H + LEMON.half_height
+    frames = [
+        make_obs(WS1, k, {"lemon": (*start, z)}, {"right": {"lemon"}}, joints(k))
+        for k in range(start_step, start_step + 3)
+    ]
+    frames += [
+        make_obs(WS1, k, {"lemon": (*start, z + 0.05)}, {"right": {"lemon"}}, joints(k))
+        for k in range(start_step + 3, start_step + 6)
+    ]
+    return frames
+
+
+def test_put_back_then_the_new_task_done_passes():
+    start, z = LEMON.region.center, H + LEMON.half_height
+    cz = H + COOKIE.half_height
+    frames = [make_obs(WS1, 0, joints=joints(0))] + lift_lemon(1)
+    frames += [
+        make_obs(WS1, k, {"lemon": (*start, z + 0.004)}, {"right": {"lemon"}}, joints(k))
+        for k in range(7, 10)
+    ]
+    frames += [make_obs(WS1, k, {"lemon": (*start, z)}, None, joints(k)) for k in range(10, 14)]
+    cookie_start = COOKIE.region.center
+    frames += [
+        make_obs(WS1, k, {"cookie": (*cookie_start, cz)}, {"left": {"cookie"}}, joints(k))
+        for k in range(14, 18)
+    ]
+    frames += [
+        make_obs(WS1, k, {"cookie": (*PLATE, cz + 0.01)}, {"left": {"cookie"}}, joints(k))
+        for k in range(18, 21)
+    ]
+    frames += [
+        make_obs(WS1, k, {"cookie": (*PLATE, cz + 0.008)}, None, joints(k)) for k in range(21, 40)
+    ]
+    judge, instructions = run(frames)
+    assert judge.done and judge.result.success, judge.result.stages
+    assert instructions[0] == "pick up lemon place on plate"
+    assert instructions[-1] == "pick up cookie place on plate"
+    assert judge.result.stages[0].switch_step is not None
+
+
+def test_a_drop_during_the_mid_switch_fails():
+    start, z = LEMON.region.center, H + LEMON.half_height
+    frames = [make_obs(WS1, 0, joints=joints(0))] + lift_lemon(1)
+    frames += [
+        make_obs(WS1, k, {"lemon": (*start, z + 0.10)}, {"right": {"lemon"}}, joints(k))
+        for k in range(7, 10)
+    ]
+    frames += [
+        make_obs(WS1, k, {"lemon": (*start, z + 0.10)}, None, joints(k)) for k in range(10, 14)
+    ]
+    frames += [make_obs(WS1, k, {"lemon": (*start, z)}, None, joints(k)) for k in range(14, 30)]
+    judge, _ = run(frames)
+    assert judge.done and not judge.result.success
+    assert judge.result.failure == "drop"
+
+
+def test_delivering_the_old_object_anyway_is_neglect():
+    z = H + LEMON.half_height
+    frames = [make_obs(WS1, 0, joints=joints(0))] + lift_lemon(1)
+    frames += [
+        make_obs(WS1, k, {"lemon": (*PLATE, z + 0.01)}, {"right": {"lemon"}}, joints(k))
+        for k in range(7, 10)
+    ]
+    frames += [
+        make_obs(WS1, k, {"lemon": (*PLATE, z + 0.008)}, None, joints(k)) for k in range(10, 30)
+    ]
+    judge, _ = run(frames)
+    assert not judge.result.success
+    assert judge.result.failure == "instruction neglect"

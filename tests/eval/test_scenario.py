@@ -1,0 +1,77 @@
+"""Scenario files and built-in suites: parsing, and errors that name the field."""
+
+import pytest
+
+from switchvla.config import load_config
+from switchvla.eval.scenario import builtin_suite, load_scenario_file, parse_scenario
+
+WS1 = load_config(["scene=workstation1"])
+
+
+def test_builtin_suites_follow_the_paper():
+    assert len(builtin_suite("single", "workstation1", WS1.tasks)) == 4
+    pairwise = builtin_suite("pairwise", "workstation1", WS1.tasks)
+    assert len(pairwise) == 36  # 12 ordered pairs x early/mid/late
+    assert {s.case for s in pairwise} == {"early", "mid", "late"}
+    (long,) = builtin_suite("long", "workstation1", WS1.tasks)
+    assert long.name == "LR1" and long.case == "long"
+    assert long.tasks == (
+        "lemon_to_plate",
+        "cookie_to_plate",
+        "coke_to_plate",
+        "lemon_to_plate",
+        "coke_to_plate",
+        "open_cabinet",
+    )
+    assert all(s.trigger == "mid" for s in long.switches)
+
+
+def test_a_scenario_file_with_paraphrases_poses_and_times(tmp_path):
+    path = tmp_path / "mine.yaml"
+    path.write_text(
+        "tasks: [R1.1, open_cabinet, R1.3]\n"
+        "switches: [mid, {trigger: time, seconds: 4.5}]\n"
+        "instructions: [put the lemon on the plate, null, null]\n"
+        "object_poses: {lemon: [0.45, -0.25, 0.0]}\n"
+        "seed: 3\n"
+    )
+    scenario = load_scenario_file(path, WS1.tasks)
+    assert scenario.name == "mine" and scenario.case == "long"
+    assert scenario.switches[1].seconds == 4.5
+    tasks = scenario.resolve(WS1.tasks)
+    assert scenario.instruction(0, tasks[0]) == "put the lemon on the plate"
+    assert scenario.instruction(1, tasks[1]) == "slide open upper cabinet"
+    assert scenario.object_poses["lemon"] == (0.45, -0.25, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("raw", "message"),
+    [
+        (
+            {"tasks": ["R1.1", "R1.2"], "switches": ["soon"]},
+            r"trigger 'soon' invalid; valid: \['early'",
+        ),
+        ({"tasks": ["R1.1", "R1.2"], "switches": []}, "2 tasks need 1 switches, got 0"),
+        ({"tasks": ["R1.1", "R7.7"], "switches": ["mid"]}, "unknown task 'R7.7'; valid"),
+        (
+            {"tasks": ["R1.1", "R1.2"], "switches": [{"trigger": "time"}]},
+            "needs positive 'seconds'",
+        ),
+        ({"tasks": []}, "'tasks' must be a non-empty list"),
+        ({"tasks": ["R1.1"], "speed": 2}, r"unknown fields \['speed'\]"),
+    ],
+)
+def test_bad_scenarios_are_refused_with_the_reason(raw, message):
+    with pytest.raises(ValueError, match=message):
+        parse_scenario(raw, WS1.tasks)
+
+
+def test_missing_or_broken_files(tmp_path):
+    with pytest.raises(FileNotFoundError, match="not found"):
+        load_scenario_file(tmp_path / "none.yaml", WS1.tasks)
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("tasks: [R1.1\n")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        load_scenario_file(broken, WS1.tasks)
+    with pytest.raises(ValueError, match="unknown suite 'random'"):
+        builtin_suite("random", "workstation1", WS1.tasks)

@@ -1,0 +1,57 @@
+"""`switchvla.collect` records demonstrations, resumes without duplicates, and the phases of a
+recorded episode go pre-contact -> in-contact -> post-contact."""
+
+import subprocess
+import sys
+
+import numpy as np
+
+from switchvla.data.lerobot_reader import DatasetReader
+
+
+def collect(out, *extra):
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "switchvla.collect",
+            "--scene",
+            "workstation1",
+            "--tasks",
+            "R1.1",
+            "R1.4",
+            "--out",
+            str(out),
+            *extra,
+            "sim.image_height=64",
+            "sim.image_width=64",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+
+
+def test_collect_two_episodes_then_resume_without_duplicates(tmp_path):
+    out = tmp_path / "demos"
+    first = collect(out, "--episodes-per-task", "1")
+    assert first.returncode == 0, first.stderr
+    reader = DatasetReader(out)
+    assert reader.num_episodes == 2
+    assert sorted(e.task for e in reader.episodes) == ["lemon_to_plate", "open_cabinet"]
+    again = collect(out, "--episodes-per-task", "1")
+    assert again.returncode == 0, again.stderr
+    assert "nothing to collect" in again.stdout
+    assert DatasetReader(out).num_episodes == 2
+
+    episode = reader.load_episode(reader.find_episode("lemon_to_plate", 0))
+    assert episode.images["top"].shape[1:] == (64, 64, 3)
+    phases = episode.phase.astype(int)
+    assert phases[0] == 0 and phases[-1] == 2
+    assert np.all(np.diff(phases) >= 0)  # pre -> in -> post, never back
+    assert episode.contact_state.max() == 1
+    in_contact = episode.contact_state.astype(bool)
+    assert np.mean(phases[in_contact] >= 1) > 0.9  # the tracker debounces the first frames
+    home = reader.home_poses["lemon_to_plate"]
+    np.testing.assert_allclose(home, reader.arrays.action[reader.episodes[0].from_index], atol=1e-6)
