@@ -15,7 +15,6 @@ from switchvla.sim.observation import Observation
 from switchvla.sim.scene_config import SceneConfig
 from switchvla.tasks.spec import TaskSpec, find_task
 
-
 log = logging.getLogger(__name__)
 
 

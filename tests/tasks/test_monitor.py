@@ -62,7 +62,7 @@ def test_bad_task_entries_name_the_field_and_choices():
         load_tasks([dict(entry, arm="left", target="banana")], WS1.scene, ("left", "right"))
     with pytest.raises(ValueError, match="kind 'juggle' invalid"):
         load_tasks([dict(entry, arm="left", kind="juggle")], WS1.scene, ("left", "right"))
-    with pytest.raises(ValueError, match="unknown task 'R9.9'"):
+    with pytest.raises(ValueError, match=r"unknown task 'R9\.9'"):
         find_task(WS1.tasks, "R9.9")
 
 
@@ -121,7 +121,7 @@ def test_placed_on_the_plate_is_a_success():
 
 
 def test_lifted_then_dropped_is_a_drop_not_a_success():
-    start, plate, h = lemon_path()
+    start, _, h = lemon_path()
     frames = [
         make_obs(WS1, k, {"lemon": (*start, h)}, {"right": {"lemon"}}, moving_joints(k))
         for k in range(0, 3)

@@ -1,0 +1,222 @@
+"""The safety filter: stays inside every limit for any proposal, holds on bad input, keeps
+collision distances, and checks chunks ahead."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import control.safety_filter as safety_module
+from control.qp import QPResult
+from control.safety_filter import SafetyFilter
+from control.safety_filter_config import SafetyFilterConfig
+from tests.control.conftest import ROOT
+
+TOL = 1e-6
+
+
+@pytest.fixture()
+def safety(kinematics, robot):
+    filt = SafetyFilter(kinematics)
+    filt.reset(robot.home_command)
+    return filt
+
+
+def assert_within_limits(
+    filt: SafetyFilter,
+    previous: np.ndarray,
+    before: np.ndarray,
+    target: np.ndarray,
+    acceleration_relaxed: bool = False,
+) -> None:
+    """Position (with margin), velocity, acceleration and gripper range of one step."""
+    arms = filt._arms
+    step, last = target - before, before - previous
+    assert np.all(np.isfinite(target))
+    assert np.all(target >= filt.lower - TOL) and np.all(target <= filt.upper + TOL)
+    cfg = filt.configuration_limit
+    assert np.all(target[arms] >= cfg.lower[arms] - TOL)
+    assert np.all(target[arms] <= cfg.upper[arms] + TOL)
+    assert np.all(np.abs(step[arms]) <= filt.velocity_limit.max_step[arms] + TOL)
+    change = np.abs(step[arms] - last[arms])
+    if not acceleration_relaxed:  # collisions outrank smoothness, and the report says so
+        assert np.all(change <= filt.acceleration_limit.max_change[arms] + TOL)
+
+
+def min_distances_ok(filt: SafetyFilter, kinematics, command: np.ndarray, before=None) -> bool:
+    distances = kinematics.distances(command)
+    floor = filt.collision_limit.min_distance
+    if before is not None:  # a pair already inside its minimum may not get closer
+        floor = np.minimum(floor, kinematics.distances(before))
+    return bool(np.all(distances >= floor - filt.config.distance_tolerance - 1e-6))
+
+
+def test_random_and_hostile_proposals_never_leave_the_limits(safety, robot, kinematics):
+    rng = np.random.default_rng(0)
+    current, previous = robot.home_command.copy(), robot.home_command.copy()
+    span = robot.command_upper - robot.command_lower
+    for step in range(1500):
+        kind = step % 5
+        if kind == 0:  # anywhere, even outside the joint range
+            proposal = rng.uniform(
+                robot.command_lower - 0.5 * span, robot.command_upper + 0.5 * span
+            )
+        elif kind == 1:  # a big jump from here
+            proposal = current + rng.normal(scale=1.0, size=16)
+        elif kind == 2:  # drive the arms into each other
+            proposal = current.copy()
+            proposal[0] -= 0.5
+            proposal[7] += 0.5
+            proposal[1] += rng.uniform(-0.3, 0.5)
+            proposal[8] += rng.uniform(-0.3, 0.5)
+        elif kind == 3:  # into the table
+            proposal = current.copy()
+            proposal[1] += 0.6
+            proposal[8] += 0.6
+            proposal[3] += 0.4
+        else:  # small noise
+            proposal = current + rng.normal(scale=0.02, size=16)
+        target, report = safety.filter(current, proposal)
+        assert not report.relaxed or report.reason  # every relaxation is explained
+        assert_within_limits(safety, previous, current, target, "acceleration" in report.relaxed)
+        assert min_distances_ok(safety, kinematics, target, current), report
+        previous, current = current, target
+
+
+@pytest.mark.parametrize(
+    "proposal",
+    [np.full(16, np.nan), np.full(16, np.inf), np.zeros(15), np.zeros((2, 16)), "home", None],
+    ids=["nan", "inf", "short", "matrix", "string", "none"],
+)
+def test_bad_proposals_hold_and_decelerate(safety, robot, proposal):
+    current = robot.home_command.copy()
+    moving = current.copy()
+    for _ in range(4):  # build up speed on joint 1 and 2 of the left arm
+        aim = moving.copy()
+        aim[0] += 0.3
+        aim[1] += 0.3
+        moving, _ = safety.filter(moving, aim)
+    speed = np.abs(moving - safety._last_base)[:2]
+    assert np.all(speed > 0.05)
+    target, report = safety.filter(moving, proposal)
+    assert report.held and report.reason and "proposal" in report.reason
+    assert np.all(np.isfinite(target))
+    new_speed = np.abs(target - moving)[:2]
+    assert np.all(new_speed < speed)  # slowing down ...
+    assert np.all(speed - new_speed <= safety.acceleration_limit.max_change[:2] + TOL)  # ... gently
+    for _ in range(10):
+        target, report = safety.filter(target, proposal)
+    assert np.all(np.abs(target - safety._last_base) < 1e-9)  # at rest, holding
+
+
+def test_a_partly_nan_proposal_never_passes(safety, robot):
+    proposal = robot.home_command.copy()
+    proposal[3] = np.nan
+    target, report = safety.filter(robot.home_command, proposal)
+    assert report.held and "non-finite" in report.reason
+    np.testing.assert_allclose(target, robot.home_command)
+
+
+def test_failed_solves_hold_and_say_why(safety, robot, monkeypatch, near_command):
+    safety.reset(near_command)
+    monkeypatch.setattr(
+        safety_module,
+        "solve_closest",
+        lambda *args, **kwargs: QPResult(None, "daqp", "no solution (infeasible or not converged)"),
+    )
+    proposal = near_command.copy()
+    proposal[0] -= 0.3
+    proposal[7] += 0.3
+    target, report = safety.filter(near_command, proposal)
+    assert report.held and "QP failed" in report.reason
+    assert np.all(np.isfinite(target))
+
+
+def test_arms_driven_into_each_other_stop_at_the_minimum_distance(safety, robot, kinematics):
+    current = robot.home_command.copy()
+    goal = current.copy()
+    goal[0], goal[7] = -1.2, 1.2
+    for _ in range(80):
+        current, report = safety.filter(current, goal)
+    cross = np.array([p.kind == "cross" for p in kinematics.pairs])
+    closest = kinematics.distances(current)[cross].min()
+    assert closest == pytest.approx(safety.config.min_distance["cross"], abs=2e-3)
+    assert report.collision_rows > 0 and any(a.startswith("collision:") for a in report.active)
+
+
+def test_far_from_every_limit_the_proposal_passes_unchanged(safety, robot):
+    proposal = robot.home_command.copy()
+    proposal[2] += 0.01
+    target, report = safety.filter(robot.home_command, proposal)
+    np.testing.assert_allclose(target, proposal)
+    assert not report.modified and report.active == () and report.solver == "clip"
+
+
+def test_measured_joints_far_from_the_last_target_restart_the_filter(safety, robot):
+    measured = robot.home_command.copy()
+    measured[0] += 0.5
+    target, report = safety.filter(measured, measured)
+    assert "restarting" in report.reason
+    np.testing.assert_allclose(target, measured)
+
+
+@pytest.mark.parametrize("solver", ["daqp", "osqp", "proxqp"])
+def test_every_solver_finds_the_same_target(kinematics, robot, near_command, solver):
+    filt = SafetyFilter(kinematics, SafetyFilterConfig(solver=solver))
+    filt.reset(near_command)
+    proposal = near_command.copy()
+    proposal[0] -= 0.1
+    proposal[7] += 0.1
+    target, report = filt.filter(near_command, proposal)
+    reference = SafetyFilter(kinematics)
+    reference.reset(near_command)
+    expected, _ = reference.filter(near_command, proposal)
+    assert report.solver == solver
+    np.testing.assert_allclose(target, expected, atol=2e-5)
+
+
+def test_check_chunk_reports_the_first_unsafe_step(safety, robot):
+    home = robot.home_command
+    path = home + np.outer(np.arange(1, 11) * 0.001, np.ones(16))
+    path[:, 14:] = home[14:]
+    assert safety.check_chunk(home, path).safe
+    fast = path.copy()
+    fast[6:, 2] += 0.5
+    report = safety.check_chunk(home, fast)
+    assert not report.safe and report.first_unsafe_step == 6 and "panda_joint3" in report.reason
+    broken = path.copy()
+    broken[4, 0] = np.nan
+    assert safety.check_chunk(home, broken).first_unsafe_step == 4
+    far = path.copy()
+    far[3:, 1] = robot.command_upper[1]  # past the margin (and too fast)
+    assert safety.check_chunk(home, far).first_unsafe_step == 3
+    assert not safety.check_chunk(home, np.zeros((3, 5))).safe
+
+
+def test_check_chunk_sees_collisions_ahead(safety, robot, near_command):
+    safety.reset(near_command)
+    steps = np.arange(1, 31)[:, None] * 0.004
+    chunk = np.repeat(near_command[None], 30, axis=0)
+    chunk[:, 0] -= steps[:, 0]
+    chunk[:, 7] += steps[:, 0]
+    report = safety.check_chunk(near_command, chunk)
+    assert not report.safe and "~" in report.reason and report.first_unsafe_step > 0
+
+
+def test_config_errors_name_the_field_and_the_choices():
+    with pytest.raises(ValueError, match=r"solver 'gurobi' unavailable; valid: \[.*daqp.*\]"):
+        SafetyFilterConfig(solver="gurobi")
+    with pytest.raises(ValueError, match=r"unknown field.*'speed'.*valid"):
+        SafetyFilterConfig.from_dict({"speed": 1})
+    with pytest.raises(ValueError, match="velocity_factor"):
+        SafetyFilterConfig(velocity_factor=1.5)
+    with pytest.raises(ValueError, match="min_distance"):
+        SafetyFilterConfig(min_distance={"self": 0.01})
+
+
+def test_the_default_controller_yaml_is_the_default_config():
+    raw = yaml.safe_load(Path(ROOT / "configs/controller/default.yaml").read_text())
+    assert SafetyFilterConfig.from_dict(raw) == SafetyFilterConfig()
