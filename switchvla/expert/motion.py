@@ -99,11 +99,27 @@ class MotionBuilder:
         self._emit(self.command + s[:, None] * delta[None, :])
 
     def reach(self, tcp_pose: np.ndarray, arm_index: int, speed: float | None = None) -> None:
-        """Free move to a TCP pose (joint-space minimum jerk to the IK solution)."""
-        goal, ok = self.solver.solve(self.command, arm_index, tcp_pose)
-        if not ok:
+        """Free move to a TCP pose (joint-space minimum jerk to the IK solution).
+
+        IK is seeded both from the current command and from the start pose, and the solution
+        farthest from the joint limits wins: free moves start the straight-line moves that
+        follow them, and a posture near a limit can make those fail halfway.
+        """
+        home = self.command.copy()
+        joints = self.robot.arm_slice(arm_index)
+        home[joints] = self.robot.home_command[joints]
+        solutions = [self.solver.solve(seed, arm_index, tcp_pose) for seed in (self.command, home)]
+        feasible = [goal for goal, ok in solutions if ok]
+        if not feasible:
             raise UnreachableError(f"arm {arm_index} cannot reach {np.round(tcp_pose[:3, 3], 3)}")
-        self.joints(goal, arm_index, speed)
+        self.joints(max(feasible, key=lambda goal: self._limit_margin(goal, arm_index)), arm_index, speed)
+
+    def _limit_margin(self, command: np.ndarray, arm_index: int) -> float:
+        """Smallest distance to a joint limit, as a fraction of each joint's range."""
+        joints = self.robot.arm_slice(arm_index)
+        lower, upper = self.robot.command_lower[joints], self.robot.command_upper[joints]
+        q = command[joints]
+        return float(np.min(np.minimum(q - lower, upper - q) / (upper - lower)))
 
     def line(self, tcp_pose: np.ndarray, arm_index: int, speed: float | None = None) -> None:
         """Straight TCP line to `tcp_pose`, timed by a minimum-jerk profile along it."""

@@ -120,7 +120,9 @@ class TaskScripts:
         back = np.array([-v.approach_height, 0.0, 0.0])
         b = self._builder(start, v)
         b.gripper(arm, self.open_width, 2)
-        b.reach(self._shifted(at_handle, back), arm)
+        # A straight approach keeps the IK on one branch (a free IK jump to this pose can land
+        # on a twisted posture from which the pull runs into a joint limit).
+        b.line(self._shifted(at_handle, back), arm, speed=v.timing.free_speed)
         b.line(at_handle, arm)
         b.gripper(arm, self.closed_width)
         b.hold(v.settle_steps)

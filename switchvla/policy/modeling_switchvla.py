@@ -1,0 +1,319 @@
+"""SwitchVLA: a Vision-Language-Contact encoder and a conditional execution expert.
+
+    VLC encoder (BART encoder of Florence-2) over
+        [DaViT tokens per camera | l_pre (20) | l_cur (20) | c_pre (1)]
+    execution expert (BART decoder of Florence-2) over
+        [5 condition tokens | 1 proprio token | K noisy action tokens], cross-attending to it
+    heads (2-layer SiLU MLPs)
+        condition tokens -> contact logit (BCE) and behavior logits (3-way CE)
+        action tokens    -> flow-matching velocity (MSE)
+
+Choices the paper leaves open, and why:
+- The 5 condition tokens are compressed (a linear map over the token axis, 41 -> 5) from the
+  encoder's *outputs* at the condition positions, so they carry what the encoder fused from the
+  images: contact and behavior depend on the scene, not only on the instructions. Padding
+  positions are zeroed before the compression.
+- The expert's attention is block-causal (pi0's prefix/suffix): the condition and proprio tokens
+  attend only to each other (and to the encoder), action tokens attend to everything. Contact
+  and behavior therefore do not depend on the flow noise or time: one pass gives them, and the
+  same numbers come out of every Euler step.
+- Noisy actions and the flow time are fused per token by a 2-layer MLP on
+  [W a, sinusoid(t)] (pi0's action-time MLP).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from switchvla.policy.configuration_switchvla import (
+    IMAGE_MEAN,
+    IMAGE_STD,
+    MINILM_DIM,
+    SwitchVLAConfig,
+)
+from switchvla.policy.florence2 import build_parts
+from switchvla.policy.flow_matching import (
+    euler_sample,
+    interpolate,
+    sample_time,
+    sinusoidal_embedding,
+)
+from switchvla.policy.language import InstructionTokens
+
+N_BEHAVIORS = 3
+POSE_DIM = 7  # position + quaternion per object
+
+
+@dataclass
+class ModelInputs:
+    """One batch of conditions; states and poses already normalised, images uint8."""
+
+    state: torch.Tensor  # (B, state_dim)
+    l_cur: InstructionTokens
+    l_pre: InstructionTokens | None = None
+    c_pre: torch.Tensor | None = None  # (B,) in {0, 1}
+    images: torch.Tensor | None = None  # (B, n_cameras, S, S, 3) uint8
+    object_poses: torch.Tensor | None = None  # (B, n_objects * 7)
+
+    def to(self, device: torch.device | str) -> ModelInputs:
+        def move(x):
+            return None if x is None else x.to(device)
+
+        return ModelInputs(
+            state=self.state.to(device),
+            l_cur=self.l_cur.to(device),
+            l_pre=move(self.l_pre),
+            c_pre=move(self.c_pre),
+            images=move(self.images),
+            object_poses=move(self.object_poses),
+        )
+
+
+@dataclass
+class Targets:
+    actions: torch.Tensor  # (B, K, action_dim), normalised
+    contact: torch.Tensor  # (B,) c_t in {0, 1}
+    behavior: torch.Tensor  # (B,) long in {0 forward, 1 rollback, 2 advance}
+
+    def to(self, device: torch.device | str) -> Targets:
+        return Targets(self.actions.to(device), self.contact.to(device), self.behavior.to(device))
+
+
+@dataclass
+class Prediction:
+    actions: torch.Tensor  # (B, K, action_dim), normalised
+    contact_probability: torch.Tensor | None  # (B,)
+    behavior_probabilities: torch.Tensor | None  # (B, 3)
+
+
+@dataclass
+class Encoded:
+    hidden: torch.Tensor  # (B, L, d) encoder output
+    mask: torch.Tensor  # (B, L) bool
+    condition: torch.Tensor  # (B, 5, d) compressed condition tokens
+
+
+def two_layer_mlp(d_in: int, hidden: int, d_out: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(d_in, hidden), nn.SiLU(), nn.Linear(hidden, d_out))
+
+
+class SwitchVLAModel(nn.Module):
+    def __init__(self, config: SwitchVLAConfig, *, load_pretrained: bool = True) -> None:
+        super().__init__()
+        config.validate()
+        self.config = config
+        d = config.d_model
+        parts = build_parts(config, load_pretrained=load_pretrained)
+        self.vision_tower, self.projector = parts.vision_tower, parts.projector
+        self.language_model = parts.language_model
+        if config.observation == "state":
+            self.object_embed = nn.Linear(POSE_DIM, d)
+            self.object_index = nn.Embedding(len(config.object_names), d)
+        if config.language == "minilm":
+            self.instruction_proj = nn.Linear(MINILM_DIM, d)
+            # The BART token table is unused: freeze it so DDP sees no unused trainable weight.
+            self.language_model.shared.requires_grad_(False)
+        if config.use_contact:
+            self.contact_embed = nn.Linear(1, d)  # the one-layer contact MLP
+        self.condition_compress = nn.Linear(
+            config.condition_length, config.compressed_condition_tokens
+        )
+        self.state_embed = nn.Linear(config.state_dim, d)
+        self.action_embed = nn.Linear(config.action_dim, d)
+        self.action_time_mlp = two_layer_mlp(2 * d, d, d)
+        hidden = config.head_hidden or d
+        self.action_head = two_layer_mlp(d, hidden, config.action_dim)
+        self.n_condition_outputs = int(config.use_contact) + N_BEHAVIORS * int(config.use_behavior)
+        self.condition_head = (
+            two_layer_mlp(config.compressed_condition_tokens * d, hidden, self.n_condition_outputs)
+            if self.n_condition_outputs
+            else None
+        )
+        self.register_buffer(
+            "image_mean", torch.tensor(IMAGE_MEAN).view(1, 3, 1, 1), persistent=False
+        )
+        self.register_buffer("image_std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
+        prefix = config.compressed_condition_tokens + 1
+        mask = torch.ones(config.decoder_length, config.decoder_length, dtype=torch.bool)
+        mask[:prefix, prefix:] = False  # condition/proprio tokens never see the noisy actions
+        self.register_buffer("decoder_mask", mask.view(1, 1, *mask.shape), persistent=False)
+
+    # --- the VLC encoder ----------------------------------------------------------------------
+    def observation_tokens(self, inputs: ModelInputs) -> torch.Tensor:
+        config = self.config
+        if config.observation == "state":
+            if inputs.object_poses is None:
+                raise ValueError("the state observation needs inputs.object_poses")
+            poses = inputs.object_poses.view(len(inputs.state), -1, POSE_DIM)
+            return self.object_embed(poses) + self.object_index.weight[None]
+        if inputs.images is None:
+            raise ValueError("the rgb observation needs inputs.images")
+        images = inputs.images
+        batch, cameras, height, width, _ = images.shape
+        if cameras != len(config.cameras) or (height, width) != (config.image_size,) * 2:
+            raise ValueError(
+                f"images {tuple(images.shape)}; expected (B, {len(config.cameras)}, "
+                f"{config.image_size}, {config.image_size}, 3)"
+            )
+        pixels = images.reshape(batch * cameras, height, width, 3).permute(0, 3, 1, 2)
+        pixels = (pixels.float() / 255.0 - self.image_mean) / self.image_std
+        grid = self.vision_tower(pixels).last_hidden_state
+        tokens = self.projector(grid)  # (B * cameras, cells + 1, d)
+        return tokens.reshape(batch, cameras * tokens.shape[1], tokens.shape[2])
+
+    def embed_instruction(self, tokens: InstructionTokens) -> torch.Tensor:
+        if self.config.language == "minilm":
+            if not tokens.values.is_floating_point():
+                raise ValueError("the minilm language backend takes float token features")
+            return self.instruction_proj(tokens.values)
+        if tokens.values.is_floating_point():
+            raise ValueError("the bart language backend takes token ids")
+        return self.language_model.shared(tokens.values)
+
+    def encode(self, inputs: ModelInputs) -> Encoded:
+        config = self.config
+        observation = self.observation_tokens(inputs)
+        batch, device = observation.shape[0], observation.device
+        parts = [observation]
+        masks = [torch.ones(batch, observation.shape[1], dtype=torch.bool, device=device)]
+        if config.use_previous_instruction:
+            if inputs.l_pre is None:
+                raise ValueError("this model needs the previous instruction (inputs.l_pre)")
+            parts.append(self.embed_instruction(inputs.l_pre))
+            masks.append(inputs.l_pre.mask)
+        parts.append(self.embed_instruction(inputs.l_cur))
+        masks.append(inputs.l_cur.mask)
+        if config.use_contact:
+            if inputs.c_pre is None:
+                raise ValueError("this model needs the previous contact state (inputs.c_pre)")
+            contact = inputs.c_pre.to(observation.dtype).view(batch, 1, 1)
+            parts.append(self.contact_embed(contact))
+            masks.append(torch.ones(batch, 1, dtype=torch.bool, device=device))
+        embeds = torch.cat([p.to(observation.dtype) for p in parts], dim=1)
+        mask = torch.cat(masks, dim=1)
+        hidden = self.language_model.encoder(
+            inputs_embeds=embeds, attention_mask=mask.long()
+        ).last_hidden_state
+        start = observation.shape[1]
+        condition = hidden[:, start:] * mask[:, start:, None].to(hidden.dtype)
+        condition = self.condition_compress(condition.transpose(1, 2)).transpose(1, 2)
+        return Encoded(hidden, mask, condition)
+
+    # --- the conditional execution expert -----------------------------------------------------
+    def decode(
+        self, encoded: Encoded, state: torch.Tensor, noisy: torch.Tensor, time: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Velocity (B, K, A) of the noisy chunk at flow time t, and condition-head outputs."""
+        d = self.config.d_model
+        proprio = self.state_embed(state.to(encoded.hidden.dtype)).unsqueeze(1)
+        time_features = sinusoidal_embedding(time, d).to(noisy.dtype)
+        time_features = time_features[:, None, :].expand(-1, noisy.shape[1], -1)
+        actions = self.action_embed(noisy)
+        actions = self.action_time_mlp(torch.cat([actions, time_features.to(actions.dtype)], -1))
+        sequence = torch.cat(
+            [encoded.condition, proprio.to(actions.dtype), actions.to(encoded.condition.dtype)],
+            dim=1,
+        )
+        hidden = self.language_model.decoder(
+            inputs_embeds=sequence,
+            attention_mask=self.decoder_mask,
+            encoder_hidden_states=encoded.hidden,
+            encoder_attention_mask=encoded.mask.long(),
+        ).last_hidden_state
+        prefix = self.config.compressed_condition_tokens
+        velocity = self.action_head(hidden[:, prefix + 1 :])
+        heads = None
+        if self.condition_head is not None:
+            heads = self.condition_head(hidden[:, :prefix].flatten(1))
+        return velocity, heads
+
+    def split_heads(
+        self, heads: torch.Tensor | None
+    ) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+        """(contact logit (B,), behavior logits (B, 3)) from the condition head's output."""
+        if heads is None:
+            return None, None
+        heads = heads.float()
+        contact = heads[:, 0] if self.config.use_contact else None
+        offset = int(self.config.use_contact)
+        behavior = heads[:, offset : offset + N_BEHAVIORS] if self.config.use_behavior else None
+        return contact, behavior
+
+    # --- training -------------------------------------------------------------------------------
+    def forward(
+        self,
+        inputs: ModelInputs,
+        targets: Targets,
+        noise: torch.Tensor | None = None,
+        time: torch.Tensor | None = None,
+        generator: torch.Generator | None = None,
+    ) -> dict[str, torch.Tensor]:
+        """Losses: total = w_a MSE(velocity) + w_c BCE(contact) + w_b CE(behavior)."""
+        config = self.config
+        actions = targets.actions
+        device = actions.device
+        if noise is None:
+            noise = torch.randn(actions.shape, generator=generator, device=device)
+        if time is None:
+            time = sample_time(
+                len(actions),
+                alpha=config.time_beta_alpha,
+                t_min=config.time_min,
+                generator=generator,
+                device=device,
+            )
+        noisy, velocity_target = interpolate(actions, noise, time)
+        encoded = self.encode(inputs)
+        velocity, heads = self.decode(encoded, inputs.state, noisy, time)
+        losses = {"action": F.mse_loss(velocity.float(), velocity_target.float())}
+        total = config.action_loss_weight * losses["action"]
+        contact, behavior = self.split_heads(heads)
+        if contact is not None:
+            losses["contact"] = F.binary_cross_entropy_with_logits(contact, targets.contact.float())
+            total = total + config.contact_loss_weight * losses["contact"]
+        if behavior is not None:
+            losses["behavior"] = F.cross_entropy(behavior, targets.behavior.long())
+            total = total + config.behavior_loss_weight * losses["behavior"]
+        losses["total"] = total
+        return losses
+
+    # --- inference ------------------------------------------------------------------------------
+    @torch.no_grad()
+    def sample(
+        self,
+        inputs: ModelInputs,
+        noise: torch.Tensor | None = None,
+        num_steps: int | None = None,
+        generator: torch.Generator | None = None,
+    ) -> Prediction:
+        """Actions by Euler integration of the learned flow (10 steps), contact and behavior."""
+        config = self.config
+        batch = len(inputs.state)
+        device = inputs.state.device
+        encoded = self.encode(inputs)
+        if noise is None:
+            shape = (batch, config.chunk_size, config.action_dim)
+            noise = torch.randn(shape, generator=generator, device=device)
+        captured: list[torch.Tensor | None] = []
+
+        def velocity(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            v, heads = self.decode(encoded, inputs.state, x, t)
+            if not captured:
+                captured.append(heads)  # the prefix does not see x: any step gives the same
+            return v.float()
+
+        actions = euler_sample(velocity, noise.float(), num_steps or config.num_inference_steps)
+        contact, behavior = self.split_heads(captured[0])
+        return Prediction(
+            actions=actions,
+            contact_probability=None if contact is None else torch.sigmoid(contact),
+            behavior_probabilities=None if behavior is None else behavior.softmax(-1),
+        )
+
+
+def count_parameters(model: nn.Module, trainable_only: bool = False) -> int:
+    return sum(p.numel() for p in model.parameters() if p.requires_grad or not trainable_only)
