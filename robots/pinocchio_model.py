@@ -131,7 +131,7 @@ class RobotKinematics:
                 capsule = fit_capsule(points, padding=padding)
                 self.capsules[link] = capsule
                 frame = self.model.frames[self.frame_id(link)]
-                shape = coal.Capsule(capsule.radius, 0.5 * capsule.length)
+                shape = coal.Capsule(capsule.radius, capsule.length)  # (radius, full length)
                 placement = frame.placement * _se3(_capsule_placement(capsule))
                 geometry.addGeometryObject(
                     pin.GeometryObject(

@@ -18,6 +18,10 @@ collision: true
 min_distance: {self: 0.01, cross: 0.03, environment: 0.005}
 detection_distance: 0.10
 collision_gain: 0.5
+# Fast pairs get rows early: from min_distance + s (1 + 1/gain), s = this x the certified bound
+# of the last step's approach (0: off). Chosen with `switchvla.bench safety` (contacts) and
+# `switchvla.bench control` (speed).
+speed_lookahead: 1.0
 max_refinements: 2
 # Slack (m) of the exact distance check after each step, for the linear model's 2nd-order error.
 distance_tolerance: 0.001

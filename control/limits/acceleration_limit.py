@@ -24,8 +24,15 @@ class AccelerationLimit:
         self.max_change = np.full(acceleration.size, np.inf)
         self.max_change[self.indices] = factor * acceleration[self.indices] * dt * dt
 
-    def bounds(self, previous_step: np.ndarray) -> Bounds:
-        return Bounds(previous_step - self.max_change, previous_step + self.max_change)
+    def bounds(
+        self, previous_step: np.ndarray, out: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> Bounds:
+        """Bounds on dq around the previous step; written into `out` (lower, upper) if given."""
+        if out is None:
+            return Bounds(previous_step - self.max_change, previous_step + self.max_change)
+        np.subtract(previous_step, self.max_change, out=out[0])
+        np.add(previous_step, self.max_change, out=out[1])
+        return Bounds(out[0], out[1])
 
     def braking_step(self, previous_step: np.ndarray) -> np.ndarray:
         """The step that slows every joint as fast as allowed: |u| shrinks by a dt^2, to 0."""

@@ -74,6 +74,5 @@ class Constraint:
         return self.G @ dq - self.h
 
     def stack(self, other: Constraint) -> Constraint:
-        return Constraint(
-            np.vstack([self.G, other.G]), np.concatenate([self.h, other.h]), self.names + other.names
-        )
+        G, h = np.vstack([self.G, other.G]), np.concatenate([self.h, other.h])
+        return Constraint(G, h, self.names + other.names)

@@ -17,13 +17,19 @@ class GripperLimit:
 
     def __init__(self, lower: np.ndarray, upper: np.ndarray, indices: np.ndarray) -> None:
         self.indices = np.asarray(indices, dtype=int)
-        self.lower = np.asarray(lower, float)
-        self.upper = np.asarray(upper, float)
-        self.n = self.lower.size
+        self.n = np.asarray(lower).size
+        # Full-length ends, infinite on the other variables: inf - command stays inf.
+        self.lower = np.full(self.n, -np.inf)
+        self.upper = np.full(self.n, np.inf)
+        self.lower[self.indices] = np.asarray(lower, float)[self.indices]
+        self.upper[self.indices] = np.asarray(upper, float)[self.indices]
 
-    def bounds(self, command: np.ndarray) -> Bounds:
-        idx = self.indices
-        lower, upper = np.full(self.n, -np.inf), np.full(self.n, np.inf)
-        lower[idx] = self.lower[idx] - command[idx]
-        upper[idx] = self.upper[idx] - command[idx]
-        return Bounds(lower, upper)
+    def bounds(
+        self, command: np.ndarray, out: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> Bounds:
+        """Bounds on dq; written into `out` (lower, upper) if given."""
+        if out is None:
+            return Bounds(self.lower - command, self.upper - command)
+        np.subtract(self.lower, command, out=out[0])
+        np.subtract(self.upper, command, out=out[1])
+        return Bounds(out[0], out[1])

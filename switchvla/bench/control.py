@@ -1,6 +1,13 @@
 """Controller speed: ms per safety-filter step (with collision rows active: the arms work next
 to each other), per `check_chunk` of 100 steps, per minimum-jerk path and per IK solve, with
-every available QP solver. Offline: the scene's table and fixtures, no MuJoCo."""
+every available QP solver. Offline: the scene's table and fixtures, no MuJoCo.
+
+Filter scenarios (both start with the hands 5.6 cm apart): "near", a random walk of both arms
+with every third target aimed into the other arm (`filter_step_ms_*`, the headline figures);
+"push", every target aimed into the other arm, so the QP runs at nearly every step. Each
+solver is also timed on the very QPs the default solver met, and compared with its answers.
+`current_command` is the previous target here; the simulator passes measured joints, which
+costs the same."""
 
 from __future__ import annotations
 

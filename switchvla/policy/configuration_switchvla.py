@@ -236,13 +236,18 @@ def florence2_base() -> SwitchVLAConfig:
 
 
 def cpu() -> SwitchVLAConfig:
-    """Small enough to train on 2 CPU cores (see README of the policy for the measurements)."""
-    d_model = 192
+    """Small enough to train on 2 CPU cores and to sample a chunk in well under 100 ms.
+
+    Measured on this 2-core machine (1 thread, another job on the other core): a 10-step chunk
+    costs ~90 ms, half of it the 10 expert passes; training runs ~25 samples/s. 64x64 images
+    through 3 DaViT stages give 4x4 + 1 = 17 tokens per camera (92 encoder tokens in all).
+    """
+    d_model = 128
     return SwitchVLAConfig(
         preset="cpu",
         image_size=64,
-        vision=_vision(3, [48, 96, 192], [2, 4, 8], 8, d_model),
-        text=_text(d_model, 3, 6, 4 * d_model, 8, 256),
+        vision=_vision(3, [32, 64, 128], [1, 2, 4], 8, d_model),
+        text=_text(d_model, 2, 4, 4 * d_model, 8, 256),
         language="minilm",
         chunk_size=50,
     )

@@ -31,9 +31,9 @@ def kinematics(robot) -> RobotKinematics:
 
 @pytest.fixture(scope="session")
 def near_command(robot) -> np.ndarray:
-    """Both arms turned towards each other: hands 5.6 cm apart, six pairs within 0.10 m."""
+    """Both arms turned towards each other: hands 3.8 cm apart, five pairs within 0.10 m."""
     command = robot.home_command.copy()
-    command[0], command[7] = -0.5, 0.5
+    command[0], command[7] = -0.4, 0.4
     return command
 
 

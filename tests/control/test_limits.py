@@ -105,3 +105,19 @@ def test_constraint_rows_from_bounds_match_the_bounds():
     for x in ([0.0, 0.0], [2.5, 0.0], [-1.5, 3.5]):
         x = np.array(x)
         assert (rows.violation(x).max() <= 0) == bool(bounds.contains(x).all())
+
+
+def test_far_from_the_limits_the_fast_path_changes_nothing_that_binds():
+    """With max_step, far joints skip the braking formula; min(bound, max_step) is the same."""
+    max_step = np.array([0.15, 0.15])
+    fast = ConfigurationLimit(LOWER, UPPER, ARMS, 0.1, DECEL, max_step=max_step)
+    plain = ConfigurationLimit(LOWER, UPPER, ARMS, 0.1, DECEL)
+    for q in np.linspace(-1.2, 1.2, 49):
+        command = np.array([q, 0.7 * q, 0.02])
+        a, b = fast.bounds(command), plain.bounds(command)
+        np.testing.assert_allclose(
+            np.minimum(a.upper[:2], max_step), np.minimum(b.upper[:2], max_step)
+        )
+        np.testing.assert_allclose(
+            np.maximum(a.lower[:2], -max_step), np.maximum(b.lower[:2], -max_step)
+        )

@@ -82,3 +82,29 @@ def test_far_pairs_cost_nothing_after_a_full_evaluation(robot, proximity):
     proximity.evaluate(robot.home_command, 0.1)  # full: becomes the reference
     result = proximity.evaluate(robot.home_command + 0.001, 0.1)
     assert result.exact.sum() < proximity.n_pairs / 4
+
+
+def _capsules_cover_their_links(kinematics) -> float:
+    """Largest distance (m) by which a collision-mesh vertex sticks out of its link's capsule
+    in the Pinocchio geometry (0 when every vertex is covered)."""
+    from robots.urdf import collision_points
+
+    worst = 0.0
+    robot = kinematics.config
+    objects = {o.name: o for o in kinematics.geometry.geometryObjects}
+    for arm in robot.arms:
+        for link, points in collision_points(robot.arm_urdf_text(arm)).items():
+            obj = objects[link]
+            frame = kinematics.model.frames[kinematics.frame_id(link)]
+            # The vertices in the geometry frame: the capsule's axis is z, centred at 0.
+            in_geometry = (obj.placement.inverse() * frame.placement).act
+            local = np.array([in_geometry(p) for p in points])
+            half, radius = obj.geometry.halfLength, obj.geometry.radius
+            axial = np.clip(local[:, 2], -half, half)
+            gap = np.linalg.norm(local - np.c_[np.zeros((len(local), 2)), axial], axis=1)
+            worst = max(worst, float(np.max(gap - radius)))
+    return worst
+
+
+def test_the_capsules_cover_the_collision_meshes(kinematics):
+    assert _capsules_cover_their_links(kinematics) <= 1e-9

@@ -58,7 +58,7 @@ def test_random_and_hostile_proposals_never_leave_the_limits(safety, robot, kine
     rng = np.random.default_rng(0)
     current, previous = robot.home_command.copy(), robot.home_command.copy()
     span = robot.command_upper - robot.command_lower
-    for step in range(1500):
+    for step in range(2500):
         kind = step % 5
         if kind == 0:  # anywhere, even outside the joint range
             proposal = rng.uniform(
@@ -153,6 +153,7 @@ def test_far_from_every_limit_the_proposal_passes_unchanged(safety, robot):
     target, report = safety.filter(robot.home_command, proposal)
     np.testing.assert_allclose(target, proposal)
     assert not report.modified and report.active == () and report.solver == "clip"
+    assert report.moved == report.correction < 1e-12
 
 
 def test_measured_joints_far_from_the_last_target_restart_the_filter(safety, robot):
@@ -220,3 +221,38 @@ def test_config_errors_name_the_field_and_the_choices():
 def test_the_default_controller_yaml_is_the_default_config():
     raw = yaml.safe_load(Path(ROOT / "configs/controller/default.yaml").read_text())
     assert SafetyFilterConfig.from_dict(raw) == SafetyFilterConfig()
+
+
+def test_a_lagging_robot_is_kept_clear_along_its_own_path(kinematics, robot):
+    """Given measured joints that trail the target, the rows are taken where the robot is, so
+    the robot's own straight path to each new target keeps the distance too."""
+    filt = SafetyFilter(kinematics)
+    filt.reset(robot.home_command)
+    target = measured = robot.home_command.copy()
+    goal = robot.home_command.copy()
+    goal[0], goal[7] = -1.4, 1.4
+    cross = np.array([p.kind == "cross" for p in kinematics.pairs])
+    for _ in range(60):
+        new_target, report = filt.filter(measured, goal)
+        assert report.reason is None or "restarting" not in report.reason
+        for s in np.linspace(0.0, 1.0, 5):  # the segment the robot travels this period
+            point = measured + s * (new_target - measured)
+            assert kinematics.distances(point)[cross].min() >= 0.03 - 2e-3
+        measured = measured + 0.6 * (new_target - measured)  # a servo catching up 60%
+        target = new_target
+    assert kinematics.distances(target)[cross].min() < 0.04  # it did get close
+
+
+def test_fast_approaches_get_rows_before_the_detection_distance(kinematics, robot):
+    filt = SafetyFilter(kinematics)
+    filt.reset(robot.home_command)
+    current = robot.home_command.copy()
+    goal = current.copy()
+    goal[0], goal[7] = -1.4, 1.4
+    cross = np.array([pair.kind == "cross" for pair in kinematics.pairs])
+    early = []
+    for _ in range(30):
+        current, report = filt.filter(current, goal)
+        arms_apart = kinematics.distances(current)[cross].min() > 0.1
+        early.append(report.collision_rows > 0 and arms_apart)
+    assert any(early)  # rows while the arms were still beyond the 0.10 m detection distance

@@ -1,0 +1,29 @@
+# SwitchVLA-base (Table 5): a plain VLA. Current instruction only, forward samples only,
+# no contact input or head, no behavior head.
+name: vla_base
+# Model preset (switchvla/policy/configuration_switchvla.py): tiny | cpu | florence2_base.
+model: cpu
+# Field overrides of the preset, e.g. {chunk_size: 100, text: {d_model: 256}}.
+model_overrides: {}
+# rgb: camera images (DaViT tokens); state: privileged object poses (fast experiments).
+observation: rgb
+# A local Florence-2-base folder for from_pretrained (florence2_base); null: random weights.
+pretrained_path: null
+use_previous_instruction: false
+use_contact: false
+use_behavior: false
+# Probability of a forward sample; the rest are rollback (in contact) or advance (not).
+p_cur: 1.0
+loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4}
+# Run-time settings (switchvla/policy/inference.py InferenceSettings), stored in checkpoints.
+inference:
+  ensemble_horizon: 30       # first 30 actions of each chunk are ensembled (paper)
+  ensemble_m: 0.01           # ACT weights exp(-m i), i = 0 the oldest prediction
+  replan_every: 1            # predict a chunk every n steps (1: every step, the paper)
+  num_steps: 10              # Euler steps of the flow
+  settle_steps: 30           # l_pre <- l_cur once a chunk ran under the new instruction
+  settle_on_advance: true    # ... and at once when advance is predicted (paper)
+  contact_threshold: 0.5
+  on_new_instruction: drop   # drop | keep the chunks queued under the old instruction
+  torch_threads: 0           # >0: torch.set_num_threads when the policy is built
+  seed: 0

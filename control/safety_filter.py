@@ -1,0 +1,670 @@
+"""The safety filter: the closest safe next target to whatever the policy proposes.
+
+Each control step it solves
+
+    minimise   1/2 (dq - dq_p)^T W (dq - dq_p)        dq_p = proposal - current
+    subject to position, velocity, acceleration and gripper bounds (`control.limits`)
+               collision rows  -J_d dq <= k (d - d_min)   (`CollisionLimit`)
+
+and returns current + dq. Bounds alone are solved exactly by clipping (W is diagonal), so the QP
+solver only runs when a collision row binds. Rows are made only for pairs that need them: within
+the detection distance, which grows with the speed of the last step (fast pairs are slowed down
+early), and close enough for the clipped proposal to make their row bind (a certified bound:
+other rows hold there whatever their Jacobian). A solution that moves elsewhere is caught by the
+exact check after the step (2. below).
+
+Two "current" configurations: the step dq is counted from the filter's own last safe target
+(velocity and acceleration limits are limits on the commanded motion), while the collision rows
+are linearised where the robot is (the `current_command` it is given, e.g. measured joints):
+the robot travels from there to the new target, and a linear model taken at its start holds
+along that whole segment to first order. Given the target itself, both coincide.
+
+Guarantees, in order of priority:
+1. Nothing non-finite, wrongly shaped or outside the URDF joint range is ever returned.
+2. Collision distances: after solving, any pair the step could have brought below its d_min
+   (by a certified bound on how far the step moves each body, `Proximity.approach_bound`) is
+   checked exactly at the new target; if one undercuts d_min by more than `distance_tolerance`
+   (the linear model's second-order error), its row is added or tightened and the QP solved
+   again (`max_refinements` times), then the step is shortened, down to zero. A pair already
+   closer than d_min may not get any closer (by more than that tolerance).
+3. Velocity limits, then acceleration limits: if the QP is infeasible (a row cannot be met
+   within the acceleration limit, e.g. a fast approach), the filter brakes as hard as the
+   acceleration limit allows; if braking alone would break a collision row, the acceleration
+   limit is relaxed for that step (reported in `relaxed`) rather than the distance.
+
+A proposal that is non-finite, wrongly shaped, or not a number never passes: the filter holds,
+braking from the last step's velocity within the acceleration limit, and says why.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from control.limits.acceleration_limit import AccelerationLimit
+from control.limits.collision_limit import CollisionLimit
+from control.limits.configuration_limit import ConfigurationLimit
+from control.limits.constraint import Bounds, Constraint
+from control.limits.gripper_limit import GripperLimit
+from control.limits.velocity_limit import VelocityLimit
+from control.proximity import PairDistances, Proximity
+from control.qp import solve_closest
+from control.safety_filter_config import SafetyFilterConfig
+from robots.pinocchio_model import RobotKinematics
+
+__all__ = ["ChunkReport", "FilterReport", "SafetyFilter", "SafetyFilterConfig"]
+
+#: Slack (command units) accepted on bounds and rows when checking a solution or a chunk.
+TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class FilterReport:
+    """What one filter step did.
+
+    `correction` is |safe_target - proposal| (L2, command units; nan for an invalid proposal).
+    `min_distance` is the smallest pair distance (m) where the robot is (where the rows were
+    linearised), `min_distance_pair` its pair: exact for every pair that could get a row, a
+    certified lower bound (above the row distance) for the others. `solver` is "clip" when
+    clipping to the bounds was already optimal, a QP solver's name when one ran, or "hold" when
+    the filter braked without a solve. `relaxed` names limits given up for this step (only
+    "acceleration", to keep a distance); `reason` says why whenever the step was not nominal.
+    """
+
+    held: bool
+    reason: str | None
+    solver: str
+    collision_rows: int
+    refinements: int
+    relaxed: tuple[str, ...]
+    # Worked out on first access only (most callers never look): see the properties below.
+    _active_names: Callable[[], tuple[str, ...]] = field(default=tuple, repr=False, compare=False)
+    _measures: Callable[[], tuple[float, float, float, str | None]] = field(
+        default=lambda: (float("nan"), float("nan"), float("inf"), None),
+        repr=False,
+        compare=False,
+    )
+
+    @cached_property
+    def active(self) -> tuple[str, ...]:
+        """Names of the bounds and rows binding at the safe target ("velocity:left/..." etc.)."""
+        return self._active_names()
+
+    @cached_property
+    def _measured(self) -> tuple[float, float, float, str | None]:
+        return self._measures()
+
+    @property
+    def correction(self) -> float:
+        return self._measured[0]
+
+    @property
+    def moved(self) -> float:
+        """How far the filter moved the proposal: `correction` under the name callers use."""
+        return self._measured[0]
+
+    @property
+    def max_correction(self) -> float:
+        return self._measured[1]
+
+    @property
+    def min_distance(self) -> float:
+        return self._measured[2]
+
+    @property
+    def min_distance_pair(self) -> str | None:
+        return self._measured[3]
+
+    @property
+    def modified(self) -> bool:
+        return self.held or not self.correction <= TOLERANCE
+
+    def __repr__(self) -> str:
+        return (
+            f"FilterReport(held={self.held}, reason={self.reason!r}, solver={self.solver!r}, "
+            f"collision_rows={self.collision_rows}, refinements={self.refinements}, "
+            f"relaxed={self.relaxed}, correction={self.correction:.4g}, "
+            f"max_correction={self.max_correction:.4g}, min_distance={self.min_distance:.4g}, "
+            f"min_distance_pair={self.min_distance_pair!r}, active={self.active})"
+        )
+
+
+@dataclass(frozen=True)
+class ChunkReport:
+    """Result of checking a chunk of future targets without executing it.
+
+    `first_unsafe_step` indexes the chunk (0 = its first target); None when all are safe.
+    `min_distance` is the smallest exactly computed pair distance over the checked steps.
+    """
+
+    safe: bool
+    first_unsafe_step: int | None
+    reason: str | None
+    min_distance: float
+    steps_checked: int
+
+
+class SafetyFilter:
+    """Projects proposed 16-value targets onto the safe set, one control step at a time.
+
+    Each step starts from the filter's own last safe target (see `_checked_current`), so
+    `current_command` may be the commanded target or the measured joints; the filter also
+    tracks the target before it, to know the last step's velocity.
+    """
+
+    #: Order of the stacked bounds inside a step (and of the names in reports).
+    LIMITS = ("position", "velocity", "acceleration", "gripper")
+
+    def __init__(self, kinematics: RobotKinematics, config: SafetyFilterConfig | None = None):
+        self.config = config = config or SafetyFilterConfig()
+        self.kinematics = kinematics
+        robot = self.robot = kinematics.config
+        n = self.n = robot.command_dim
+        arms = np.concatenate([np.arange(n)[robot.arm_slice(i)] for i in range(robot.n_arms)])
+        grippers = np.array([robot.gripper_index(i) for i in range(robot.n_arms)])
+        dt = config.dt
+        self.lower, self.upper = robot.command_lower.copy(), robot.command_upper.copy()
+        acceleration = config.command_acceleration(robot)  # also validates its length
+        self.velocity_limit = VelocityLimit(
+            robot.command_velocity_limit, dt, arms, config.velocity_factor
+        )
+        self.acceleration_limit = AccelerationLimit(acceleration, dt, arms)
+        self.configuration_limit = ConfigurationLimit(
+            self.lower,
+            self.upper,
+            arms,
+            config.position_margin,
+            deceleration=self.acceleration_limit.max_change,
+            max_step=self.velocity_limit.max_step[arms],
+        )
+        self.gripper_limit = GripperLimit(self.lower, self.upper, grippers)
+        self.proximity = Proximity(kinematics)
+        self.collision_limit = CollisionLimit(
+            self.proximity,
+            config.min_distance,
+            config.detection_distance,
+            config.collision_gain,
+            config.speed_lookahead,
+        )
+        self.weights = np.full(n, config.arm_weight)
+        self.weights[grippers] = config.gripper_weight
+        self._hessian = np.diag(self.weights)
+        self.solver_options = config.options_for(config.solver)
+        self._arms, self._grippers = arms, grippers
+        # Arms come first in the command order: a slice is cheaper than fancy indexing.
+        self._arm_part = slice(0, arms.size) if np.array_equal(arms, np.arange(arms.size)) else arms
+        self._names = np.array(
+            [[f"{kind}:{name}" for name in robot.command_names] for kind in self.LIMITS],
+            dtype=object,
+        )
+        self._min_distance = self.collision_limit.min_distance
+        self._last_base: np.ndarray | None = None
+        self._last_target: np.ndarray | None = None
+
+    # --- state ---------------------------------------------------------------------------------
+    def reset(self, command: np.ndarray) -> None:
+        """Start from rest at `command` (it must be finite and of the right shape)."""
+        problem = _vector_problem(command, self.n)
+        if problem is not None:
+            raise ValueError(f"SafetyFilter.reset: command {problem}")
+        command = np.minimum(np.maximum(np.asarray(command, float), self.lower), self.upper)
+        self._last_base = command.copy()
+        self._last_target = command.copy()
+
+    @property
+    def last_target(self) -> np.ndarray | None:
+        return None if self._last_target is None else self._last_target.copy()
+
+    def _checked_current(
+        self, current: object, reasons: list[str]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Where this step starts (`base`: the last safe target) and where the robot is.
+
+        The filter steps from its own last target, so measured joints (which lag the target and,
+        for a gripper holding an object, stay open) can be passed as `current_command`; they are
+        where the robot is, so the collision rows are linearised there (see `filter`). When the
+        arm joints of `current` are more than `resync_tolerance` from the last target (after an
+        external move, or a first call without reset) the filter restarts from `current`, at
+        rest.
+        """
+        problem = _vector_problem(current, self.n)
+        last = self._last_target
+        if problem is not None:
+            if last is None:
+                raise ValueError(f"current_command {problem} and no safe target yet: call reset()")
+            reasons.append(f"current_command {problem}; stepping from the last safe target")
+            return last, last
+        current = np.array(current, dtype=float)
+        if last is None:
+            self._last_base = current
+            return current, current
+        gap = float(np.abs(current[self._arm_part] - last[self._arm_part]).max())
+        if gap <= self.config.resync_tolerance:
+            return last, current
+        reasons.append(
+            f"current_command is {gap:.3f} rad from the last safe target: restarting from it"
+        )
+        self._last_base = current
+        return current, current
+
+    def _previous_step(self, base: np.ndarray) -> np.ndarray:
+        """The last executed step (base - previous base), within the velocity bound."""
+        if self._last_base is None:
+            return np.zeros(self.n)
+        limit = self.velocity_limit.max_step
+        step = np.minimum(np.maximum(base - self._last_base, -limit), limit)
+        step[self._grippers] = 0.0
+        return step
+
+    # --- the step ------------------------------------------------------------------------------
+    def filter(
+        self, current_command: np.ndarray, proposal: np.ndarray
+    ) -> tuple[np.ndarray, FilterReport]:
+        """The safe next target closest to `proposal`, and a report of what was changed."""
+        reasons: list[str] = []
+        base, actual = self._checked_current(current_command, reasons)
+        offset = base - actual  # the robot's lag behind its target (zero if given the target)
+        previous = self._previous_step(base)
+        braking = self.acceleration_limit.braking_step(previous)
+        problem = _vector_problem(proposal, self.n)
+        held = problem is not None
+        if held:
+            reasons.append(f"proposal {problem}; holding (braking)")
+            step_p = braking
+        else:
+            step_p = np.asarray(proposal, dtype=float) - base
+
+        lower, upper = self._limit_stack(base, previous)
+        bounds = _combine(lower, upper, relax_acceleration=False)
+        if self.config.collision:
+            # Rows for pairs within the speed-dependent detection distance of the last step
+            # that the clipped proposal could bring close enough to bind; the exact check after
+            # solving covers the rest (the solution may move elsewhere).
+            planned = np.minimum(np.maximum(step_p, bounds.lower), bounds.upper) + offset
+            row_limit = self.collision_limit.row_limit(previous, planned)
+            rows, distances = self.collision_limit.constraint(actual, within=row_limit)
+            rows = _shifted(rows, offset)
+        else:
+            rows, distances = Constraint.empty(self.n), None
+        step, solver, relaxed = self._solve(step_p, braking, bounds, lower, upper, rows, reasons)
+        held = held or solver == "hold"
+        refinements = 0
+        if distances is not None:
+            step, refinements, relaxed = self._verify(
+                base, actual, row_limit, step, distances, bounds, lower, upper, relaxed, reasons
+            )
+
+        target = np.minimum(np.maximum(base + step, self.lower), self.upper)
+        if not np.isfinite(target).all():  # unreachable by construction; never pass it on
+            target, held = base.copy(), True
+            reasons.append("non-finite target; holding")
+        self._last_base, self._last_target = base, target.copy()
+        report = self._report(
+            target,
+            None if problem else proposal,
+            step,
+            lower,
+            upper,
+            rows,
+            distances,
+            solver,
+            held,
+            refinements,
+            relaxed,
+            reasons,
+        )
+        return target, report
+
+    def _limit_stack(self, base: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(4, n) lower and upper bounds of the limits, in the order of `LIMITS`."""
+        lower, upper = np.empty((4, self.n)), np.empty((4, self.n))
+        self.configuration_limit.bounds(base, out=(lower[0], upper[0]))
+        velocity = self.velocity_limit.bounds()
+        lower[1], upper[1] = velocity.lower, velocity.upper
+        self.acceleration_limit.bounds(previous, out=(lower[2], upper[2]))
+        self.gripper_limit.bounds(base, out=(lower[3], upper[3]))
+        return lower, upper
+
+    def _qp(self, target: np.ndarray, bounds: Bounds, rows: Constraint):
+        return solve_closest(
+            target,
+            self.weights,
+            bounds,
+            rows,
+            self.config.solver,
+            self.solver_options,
+            TOLERANCE,
+            self._hessian,
+        )
+
+    def _solve(
+        self,
+        step_p: np.ndarray,
+        braking: np.ndarray,
+        bounds: Bounds,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        rows: Constraint,
+        reasons: list[str],
+    ) -> tuple[np.ndarray, str, tuple[str, ...]]:
+        """Closest step within bounds and rows; on failure brake, relaxing acceleration last."""
+        clipped = np.minimum(np.maximum(step_p, bounds.lower), bounds.upper)
+        if rows.rows == 0 or (rows.G @ clipped - rows.h).max() <= TOLERANCE:
+            return clipped, "clip", ()
+        rows = _reachable_rows(rows, bounds)
+        result = self._qp(step_p, bounds, rows)
+        if result.ok:
+            return result.x, self.config.solver, ()
+        reasons.append(f"QP failed ({result.status}); braking")
+        brake = np.minimum(np.maximum(braking, bounds.lower), bounds.upper)
+        if (rows.G @ brake - rows.h).max() <= TOLERANCE:
+            return brake, "hold", ()
+        result = self._qp(braking, _combine(lower, upper, relax_acceleration=True), rows)
+        if result.ok:
+            reasons.append("braking would break a collision row: acceleration limit relaxed")
+            return result.x, "hold", ("acceleration",)
+        reasons.append(f"relaxed QP failed ({result.status}); stopping at the current target")
+        return np.zeros(self.n), "hold", ("acceleration",)
+
+    def _verify(
+        self,
+        base: np.ndarray,
+        actual: np.ndarray,
+        row_limit: np.ndarray,
+        step: np.ndarray,
+        distances: PairDistances,
+        bounds: Bounds,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        relaxed: tuple[str, ...],
+        reasons: list[str],
+    ) -> tuple[np.ndarray, int, tuple[str, ...]]:
+        """Exact distance check of the step where the motion bound cannot certify it.
+
+        Distances `distances` were taken at `actual` (where the robot is); the robot moves from
+        there to the target base + step.
+        """
+        slack = self.config.distance_tolerance
+        offset = base - actual
+        floor = np.minimum(self._min_distance, distances.distance) - slack
+        n_pairs = self.proximity.n_pairs
+        forced = tighten = None
+        for refinement in range(self.config.max_refinements + 1):
+            bad = self._undercut(base, actual, step, distances.distance, floor)
+            if bad is None:
+                return step, refinement, relaxed
+            if refinement == self.config.max_refinements:
+                break
+            if forced is None:
+                forced, tighten = np.zeros(n_pairs, dtype=bool), np.zeros(n_pairs)
+            pairs, shortfall = bad
+            forced[pairs] = True
+            tighten[pairs] += shortfall + slack  # aim back at the minimum, not at the floor
+            rows, _ = self.collision_limit.constraint(actual, forced, tighten, row_limit)
+            rows = _shifted(rows, offset)
+            result = self._qp(step, bounds, rows) if "acceleration" not in relaxed else None
+            if result is None or not result.ok:
+                result = self._qp(step, _combine(lower, upper, relax_acceleration=True), rows)
+                if "acceleration" not in relaxed:
+                    reasons.append("exact distances needed more room: acceleration limit relaxed")
+                relaxed = ("acceleration",)
+            if not result.ok:
+                break
+            step = result.x
+        relaxed = ("acceleration",)
+        for fraction in (0.5, 0.25):
+            if self._undercut(base, actual, fraction * step, distances.distance, floor) is None:
+                reasons.append(
+                    f"exact distances undercut the linear model: step scaled by {fraction}"
+                )
+                return fraction * step, self.config.max_refinements, relaxed
+        reasons.append("exact distances undercut the linear model: stopping at the current target")
+        return np.zeros(self.n), self.config.max_refinements, relaxed
+
+    def _undercut(
+        self,
+        base: np.ndarray,
+        actual: np.ndarray,
+        step: np.ndarray,
+        before: np.ndarray,
+        floor: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Pairs whose exact distance at base + step falls below `floor`, or None if none can.
+
+        `before` are the distances at `actual` (exact, or certified lower bounds); the motion
+        bound of the move from there to the target decides which pairs need an exact look, and
+        only those get one (a coal call each).
+        """
+        command = base + step
+        at_risk = before - self.proximity.approach_matrix @ np.abs(command - actual) < floor
+        if not at_risk.any():
+            return None
+        risky = np.flatnonzero(at_risk)
+        after = self.proximity.exact_distances(command, risky)
+        below = after < floor[risky]
+        if not below.any():
+            return None
+        bad = risky[below]
+        return bad, floor[bad] - after[below]
+
+    def _report(
+        self,
+        target,
+        proposal,
+        step,
+        lower,
+        upper,
+        rows,
+        distances,
+        solver,
+        held,
+        refinements,
+        relaxed,
+        reasons,
+    ) -> FilterReport:
+        names, pair_names = self._names, self.proximity.names
+        distance = None if distances is None else distances.distance
+
+        def measures() -> tuple[float, float, float, str | None]:
+            if proposal is not None:
+                diff = target - np.asarray(proposal, dtype=float)
+                correction, max_correction = float(np.sqrt(diff @ diff)), float(np.abs(diff).max())
+            else:
+                correction = max_correction = float("nan")
+            if distance is not None and distance.size:
+                pair = int(np.argmin(distance))
+                return correction, max_correction, float(distance[pair]), pair_names[pair]
+            return correction, max_correction, float("inf"), None
+
+        report: FilterReport
+
+        def active() -> tuple[str, ...]:
+            if not (held or report.correction > TOLERANCE):
+                return ()
+            tol = 1e-9
+            binding = (step <= lower + tol) & np.isfinite(lower)
+            binding |= (step >= upper - tol) & np.isfinite(upper)
+            found = list(names[binding])
+            if rows.rows:
+                found.extend(np.array(rows.names, dtype=object)[rows.G @ step - rows.h > -tol])
+            return tuple(found)
+
+        report = FilterReport(
+            held=held,
+            reason="; ".join(reasons) if reasons else None,
+            solver=solver,
+            collision_rows=rows.rows,
+            refinements=refinements,
+            relaxed=relaxed,
+            _active_names=active,
+            _measures=measures,
+        )
+        return report
+
+    # --- look-ahead ----------------------------------------------------------------------------
+    def check_chunk(self, current_command: np.ndarray, chunk: np.ndarray) -> ChunkReport:
+        """Check a chunk of future targets (T, 16) against every limit, without executing it.
+
+        Step t is unsafe if it is non-finite, outside the (margin) position range, moves
+        faster than the velocity limit or changes speed faster than the acceleration limit from
+        step t-1 (the step before the chunk is the filter's last one), or brings any pair below
+        its d_min. The chunk starts where `filter` would: from the last safe target when
+        `current_command` is within `resync_tolerance` of it. Distances are only computed
+        exactly where the motion bound since the last exact evaluation cannot certify them.
+        """
+        problem = _vector_problem(current_command, self.n)
+        if problem is not None:
+            raise ValueError(f"check_chunk: current_command {problem}")
+        base = np.asarray(current_command, dtype=float)
+        last = self._last_target
+        arms = self._arms
+        tolerance = self.config.resync_tolerance
+        if last is not None and np.abs(base[arms] - last[arms]).max() <= tolerance:
+            base, previous_step = last, self._previous_step(last)
+        else:
+            previous_step = np.zeros(self.n)
+        chunk = np.asarray(chunk, dtype=float) if _is_numeric(chunk) else None
+        if chunk is None or chunk.ndim != 2 or chunk.shape[1] != self.n:
+            shape = None if chunk is None else chunk.shape
+            return ChunkReport(
+                False, 0, f"chunk has shape {shape}, expected (T, {self.n})", float("nan"), 0
+            )
+        first, reason = self._first_limit_violation(base, previous_step, chunk)
+        horizon = chunk.shape[0] if first is None else first
+        min_distance, checked = float("inf"), 0
+        lower_bound: np.ndarray | None = None
+        previous = base
+        for t in range(horizon):
+            step = chunk[t] - previous
+            previous = chunk[t]
+            checked = t + 1
+            if lower_bound is not None:
+                lower_bound = lower_bound - self.proximity.approach_bound(step)
+                if np.all(lower_bound >= self._min_distance - TOLERANCE):
+                    continue
+            distances = self.proximity.evaluate(chunk[t], self._min_distance, jacobian=False)
+            lower_bound = distances.distance
+            if distances.exact.any():
+                min_distance = min(min_distance, float(distances.distance[distances.exact].min()))
+            bad = np.flatnonzero(
+                distances.exact & (distances.distance < self._min_distance - TOLERANCE)
+            )
+            if bad.size:
+                i = bad[np.argmin(distances.distance[bad])]
+                return ChunkReport(
+                    False,
+                    t,
+                    f"step {t}: {self.proximity.names[i]} at {distances.distance[i]:.4f} m, "
+                    f"below its minimum {self._min_distance[i]:.4f} m",
+                    min_distance,
+                    checked,
+                )
+        return ChunkReport(first is None, first, reason, min_distance, checked)
+
+    def _first_limit_violation(
+        self, base: np.ndarray, previous_step: np.ndarray, chunk: np.ndarray
+    ) -> tuple[int | None, str | None]:
+        """First step breaking a non-collision limit, with a reason naming the joint."""
+        names = self.robot.command_names
+        finite = np.all(np.isfinite(chunk), axis=1)
+        steps = np.diff(np.vstack([base, chunk]), axis=0)
+        previous = np.vstack([previous_step, steps[:-1]])
+        previous[:, self._grippers] = 0.0
+        lower = np.where(
+            np.isin(np.arange(self.n), self._arms), self.configuration_limit.lower, self.lower
+        )
+        upper = np.where(
+            np.isin(np.arange(self.n), self._arms), self.configuration_limit.upper, self.upper
+        )
+        with np.errstate(invalid="ignore"):
+            checks = [
+                ("non-finite value", ~finite[:, None] & np.ones((1, self.n), bool), None),
+                ("position", (chunk < lower - TOLERANCE) | (chunk > upper + TOLERANCE), chunk),
+                ("velocity", np.abs(steps) > self.velocity_limit.max_step + TOLERANCE, steps),
+                (
+                    "acceleration",
+                    np.abs(steps - previous) > self.acceleration_limit.max_change + TOLERANCE,
+                    steps - previous,
+                ),
+            ]
+        first, reason = None, None
+        for label, bad, values in checks:
+            rows = np.flatnonzero(bad.any(axis=1))
+            if rows.size and (first is None or rows[0] < first):
+                t = int(rows[0])
+                j = int(np.flatnonzero(bad[t])[0])
+                detail = "" if values is None else f" ({values[t, j]:.4f})"
+                first, reason = t, f"step {t}: {label} of {names[j]}{detail}"
+        return first, reason
+
+
+def _combine(lower: np.ndarray, upper: np.ndarray, relax_acceleration: bool) -> Bounds:
+    """Intersect the stacked limits (rows in `SafetyFilter.LIMITS` order).
+
+    Where position and motion bounds conflict (a joint outside its range, or braking that is
+    numerically tight) take the step the motion bounds allow that is nearest the position range:
+    motion limits are physical, and the position range is then restored over the next steps.
+    """
+    if relax_acceleration:
+        kin_lower, kin_upper = np.maximum(lower[1], lower[3]), np.minimum(upper[1], upper[3])
+    else:
+        kin_lower, kin_upper = lower[1:].max(axis=0), upper[1:].min(axis=0)
+    combined_lower = np.maximum(kin_lower, lower[0])
+    combined_upper = np.minimum(kin_upper, upper[0])
+    conflict = combined_lower > combined_upper
+    if conflict.any():
+        nearest = np.where(upper[0] < kin_lower, kin_lower, kin_upper)
+        combined_lower[conflict] = combined_upper[conflict] = nearest[conflict]
+    return Bounds(combined_lower, combined_upper)
+
+
+def _shifted(rows: Constraint, offset: np.ndarray) -> Constraint:
+    """Rows G (dq + offset) <= h written on dq: rows taken where the robot is (`actual`), the
+    step counted from the last target (`base` = actual + offset)."""
+    if rows.rows == 0 or not offset.any():
+        return rows
+    return Constraint(rows.G, rows.h - rows.G @ offset, rows.names)
+
+
+def _reachable_rows(rows: Constraint, bounds: Bounds) -> Constraint:
+    """Drop rows that no step inside the bounds can violate (exact: the optimum is unchanged).
+
+    max over the box of G_i dq is sum_j max(G_ij lower_j, G_ij upper_j).
+    """
+    lower, upper = np.maximum(bounds.lower, -1e9), np.minimum(bounds.upper, 1e9)  # 0 * inf
+    reach = np.maximum(rows.G * lower, rows.G * upper).sum(axis=1)
+    keep = reach > rows.h
+    if keep.all():
+        return rows
+    return Constraint(rows.G[keep], rows.h[keep], tuple(np.array(rows.names, dtype=object)[keep]))
+
+
+def _is_numeric(value: object) -> bool:
+    try:
+        array = np.asarray(value)
+    except Exception:
+        return False
+    return array.dtype.kind in "biuf"
+
+
+def _vector_problem(value: object, n: int) -> str | None:
+    """Why `value` is not a finite float vector of length n, or None if it is."""
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.shape == (n,)
+        and np.isfinite(value).all()
+    ):
+        return None  # the usual case, decided in two cheap checks
+    if not _is_numeric(value):
+        return "is not numeric"
+    array = np.asarray(value, dtype=float)
+    if array.shape != (n,):
+        return f"has shape {array.shape}, expected ({n},)"
+    if not np.all(np.isfinite(array)):
+        bad = np.flatnonzero(~np.isfinite(array)).tolist()
+        return f"has non-finite values at {bad}"
+    return None

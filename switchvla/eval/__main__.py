@@ -1,0 +1,116 @@
+"""`python -m switchvla.eval --scene workstation1 --policy PATH|scripted --suite NAME --trials 12
+--out DIR [--workers N] [--json]`
+
+Closed-loop switch-injection evaluation at 15 Hz through the safety filter. Writes per-trial
+JSON logs (behavior mode, contact prediction and filter interventions per step), tables in the
+layout of the paper's Tables 1-3 (markdown and CSV), a failure-cause chart like its Figure 6,
+and MP4s of the first `--videos` trials of each scenario. A killed evaluation resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from switchvla.config import group_choices, load_config
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m switchvla.eval",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--scene", default="workstation1", help=f"one of {group_choices('scene')}")
+    parser.add_argument("--policy", default="scripted", help="'scripted' or a checkpoint path")
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--suite", default="pairwise", help="single, pairwise or long")
+    source.add_argument("--scenario", type=Path, help="a scenario YAML file")
+    parser.add_argument("--trials", type=int, default=12, help="trials per scenario")
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--videos", type=int, default=1, help="MP4s of this many trials each")
+    parser.add_argument("--seed-base", type=int, default=1000)
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument("overrides", nargs="*", help="hydra overrides")
+    args = parser.parse_args(argv)
+    if args.scene not in group_choices("scene"):
+        parser.error(f"unknown scene {args.scene!r}; valid: {group_choices('scene')}")
+    if args.policy != "scripted" and not Path(args.policy).exists():
+        parser.error(f"--policy {args.policy!r}: no such checkpoint (or use 'scripted')")
+
+    from switchvla.eval import report
+    from switchvla.eval.evaluate import run_trials, summarize
+    from switchvla.eval.scenario import builtin_suite, load_scenario_file
+    from switchvla.io_utils import write_json
+    from switchvla.sim.video import VideoRecorder
+
+    render = "true" if args.videos > 0 or args.policy != "scripted" else "false"
+    overrides = [f"scene={args.scene}", f"sim.render={render}", *args.overrides]
+    config = load_config(overrides)
+    try:
+        scenarios = (
+            [load_scenario_file(args.scenario, config.tasks)]
+            if args.scenario
+            else builtin_suite(args.suite, args.scene, config.tasks)
+        )
+    except (ValueError, FileNotFoundError) as error:
+        parser.error(str(error))
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    def save_video(record: dict, frames) -> None:
+        video = VideoRecorder(fps=config.sim.control_hz)
+        for frame in frames:
+            video.add(frame)
+        name = record["scenario"].replace(">", "").replace(":", "_")
+        video.save(args.out / "videos" / f"{name}-{record['trial']:03d}.mp4")
+
+    records = run_trials(
+        overrides,
+        args.policy,
+        scenarios,
+        args.trials,
+        args.out,
+        args.workers,
+        seed_base=args.seed_base,
+        on_frames=save_video,
+        video_trials=args.videos,
+    )
+    summary = summarize(records)
+    label = "scripted" if args.policy == "scripted" else Path(args.policy).name
+    outputs = {}
+    for name, (markdown, rows) in {
+        "cases": report.case_table(label, summary),
+        "pairs": report.pair_table(summary),
+        "long": report.long_table(summary),
+    }.items():
+        if len(rows) > 1 and any(cell not in ("-", "") for row in rows[1:] for cell in row[1:]):
+            (args.out / f"table_{name}.md").write_text(markdown + "\n")
+            report.write_csv(args.out / f"table_{name}.csv", rows)
+            outputs[name] = markdown
+    report.failure_chart(args.out / "failures.png", summary, f"{label} on {args.scene}")
+    result = {"policy": label, "scene": args.scene, **summary}
+    write_json(args.out / "summary.json", result)
+    if args.json:
+        print(
+            json.dumps(
+                {k: v for k, v in result.items() if k != "per_scenario"}
+                | {"per_scenario": summary["per_scenario"]},
+                indent=2,
+            )
+        )
+    else:
+        for markdown in outputs.values():
+            print(markdown, end="\n\n")
+        print(
+            f"trials: {summary['trials']}, unsafe commands executed: "
+            f"{summary['unsafe_commands_executed']}, collisions: {summary['collisions']}"
+        )
+        print(f"logs, tables, chart and videos in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,251 @@
+"""Training batches from a LeRobot-layout dataset: split, stats, sampler, images, tokens.
+
+The split is by episode (a held-out episode shares no frame with training), stratified by task
+so every task is evaluated. Normalisation stats come from the training episodes only. Batches
+are numpy until `to_model` turns them into tensors, with each instruction's tokens looked up
+from a table computed once (four instructions, thousands of samples).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from control.home_poses import HomePoses
+from control.trajectory import PathLimits
+from switchvla.data.lerobot_reader import DatasetReader
+from switchvla.policy.configuration_switchvla import SwitchVLAConfig
+from switchvla.policy.frame_cache import open_frame_cache
+from switchvla.policy.language import InstructionEncoder, InstructionTokens
+from switchvla.policy.modeling_switchvla import ModelInputs, Targets
+from switchvla.policy.normalization import NormStats
+from switchvla.policy.sampling import SwitchSampler, command_sequence, home_path_function
+
+
+@dataclass(frozen=True)
+class TaskTable:
+    """Tasks in dataset task_index order: name (e.g. lemon_to_plate) and instruction text."""
+
+    names: list[str]
+    instructions: list[str]
+
+    def to_list(self) -> list[dict[str, str]]:
+        return [{"name": n, "instruction": i} for n, i in zip(self.names, self.instructions)]
+
+    @staticmethod
+    def from_list(raw: list[dict[str, str]]) -> TaskTable:
+        return TaskTable([t["name"] for t in raw], [t["instruction"] for t in raw])
+
+
+@dataclass
+class Batch:
+    """One batch in numpy: conditions as task indices, targets not yet tensors."""
+
+    state: np.ndarray  # (B, D) normalised
+    l_pre: np.ndarray  # (B,) task index
+    l_cur: np.ndarray  # (B,)
+    c_pre: np.ndarray  # (B,)
+    behavior: np.ndarray  # (B,)
+    contact: np.ndarray  # (B,)
+    actions: np.ndarray  # (B, K, D) normalised
+    images: np.ndarray | None = None  # (B, cameras, S, S, 3) uint8
+    object_poses: np.ndarray | None = None  # (B, 7 * objects) normalised
+
+    def __len__(self) -> int:
+        return len(self.state)
+
+
+def split_episodes(
+    task_of_episode: list[int], holdout_fraction: float, seed: int
+) -> tuple[list[int], list[int]]:
+    """(train, held-out) episode indices: per task round(fraction * n) held out (at least one
+    when the task has two or more episodes, none when it has one)."""
+    rng = np.random.default_rng(seed)
+    train, held = [], []
+    by_task: dict[int, list[int]] = {}
+    for episode, task in enumerate(task_of_episode):
+        by_task.setdefault(task, []).append(episode)
+    for task in sorted(by_task):
+        episodes = list(rng.permutation(by_task[task]))
+        n_held = 0
+        if holdout_fraction > 0 and len(episodes) >= 2:
+            n_held = min(max(1, round(holdout_fraction * len(episodes))), len(episodes) - 1)
+        held += [int(e) for e in episodes[:n_held]]
+        train += [int(e) for e in episodes[n_held:]]
+    return sorted(train), sorted(held)
+
+
+class TrainingData:
+    """Everything the trainer samples from, built once per process."""
+
+    def __init__(
+        self,
+        root: str | Path,
+        config: SwitchVLAConfig,
+        limits: PathLimits,
+        *,
+        p_cur: float,
+        cache_dir: str | Path,
+        holdout_fraction: float = 0.2,
+        split_seed: int = 0,
+        build_cache: bool = True,
+        progress: bool = True,
+    ) -> None:
+        self.reader = DatasetReader(root)
+        self.config = config
+        if self.reader.num_episodes == 0:
+            raise ValueError(f"dataset {root} has no episodes")
+        spec = self.reader.spec
+        if len(spec.joint_names) != config.action_dim:
+            raise ValueError(
+                f"dataset {root} has {len(spec.joint_names)} joints, model action_dim is "
+                f"{config.action_dim}"
+            )
+        self.arrays = self.reader.arrays
+        self.tasks = TaskTable(list(self.reader.task_names), list(self.reader.tasks))
+        self.object_names = list(spec.object_names)
+        self.home_poses = self._home_poses(limits)
+        self.bounds = self.reader.episode_bounds
+        self.episode_task = [e.task_index for e in self.reader.episodes]
+        self.train_episodes, self.eval_episodes = split_episodes(
+            self.episode_task, holdout_fraction, split_seed
+        )
+        self.commands = [
+            command_sequence(self.arrays.state[a:b], self.arrays.action[a:b])
+            for a, b in self.bounds
+        ]
+        train_frames = self.frames_of(self.train_episodes)
+        self.stats = {
+            "state": NormStats.fit(self.arrays.state[train_frames]),
+            "action": NormStats.fit(self.arrays.action[train_frames]),
+        }
+        if config.observation == "state":
+            if self.arrays.object_poses is None:
+                raise ValueError(f"dataset {root} has no object poses for the state observation")
+            if list(config.object_names) != self.object_names:
+                raise ValueError(
+                    f"model object_names {config.object_names} != dataset's {self.object_names}"
+                )
+            self.stats["object_poses"] = NormStats.fit(self.arrays.object_poses[train_frames])
+        self.sampler = SwitchSampler(
+            len(self.tasks.names),
+            config.chunk_size,
+            p_cur,
+            home_path_function(self.home_poses, self.tasks.names),
+        )
+        self.frames = None
+        if config.observation == "rgb":
+            missing = [c for c in config.cameras if c not in spec.cameras]
+            if missing:
+                raise ValueError(f"dataset {root} lacks cameras {missing}; has {spec.cameras}")
+            self.frames = open_frame_cache(
+                self.reader,
+                list(config.cameras),
+                config.image_size,
+                cache_dir,
+                build=build_cache,
+                progress=progress,
+            )
+        self.instruction_tokens: InstructionTokens | None = None
+
+    def _home_poses(self, limits: PathLimits) -> HomePoses:
+        """The dataset's stored home poses, or the mean first action per task (sec. 3.4)."""
+        stored = self.reader.home_poses
+        if all(name in stored for name in self.tasks.names):
+            return HomePoses({n: stored[n] for n in self.tasks.names}, limits)
+        first: dict[str, list[np.ndarray]] = {}
+        for episode in self.reader.episodes:
+            first.setdefault(episode.task, []).append(self.arrays.action[episode.from_index])
+        return HomePoses.from_episodes(first, limits)
+
+    def frames_of(self, episodes: list[int]) -> np.ndarray:
+        if not episodes:
+            return np.zeros(0, dtype=np.int64)
+        return np.concatenate([np.arange(*self.bounds[e]) for e in episodes])
+
+    def tokens(self, encoder: InstructionEncoder) -> InstructionTokens:
+        """The (n_tasks, L, ...) instruction table, computed once."""
+        if self.instruction_tokens is None:
+            self.instruction_tokens = encoder(self.tasks.instructions)
+        return self.instruction_tokens
+
+    # --- batches ------------------------------------------------------------------------------
+    def sample_batch(
+        self, rng: np.random.Generator, batch_size: int, episodes: list[int] | None = None
+    ) -> Batch:
+        """`batch_size` frames drawn uniformly from `episodes` (default: training), each
+        turned into a forward/rollback/advance sample."""
+        frames = self.frames_of(self.train_episodes if episodes is None else episodes)
+        if len(frames) == 0:
+            raise ValueError("no frames to sample from (empty split)")
+        return self.batch_at(rng, rng.choice(frames, size=batch_size))
+
+    def batch_at(self, rng: np.random.Generator, frames: np.ndarray) -> Batch:
+        arrays = self.arrays
+        episode_of = arrays.episode_index[frames]
+        samples = []
+        for g, e in zip(frames, episode_of, strict=True):
+            start, stop = self.bounds[e]
+            samples.append(
+                self.sampler.sample(
+                    rng,
+                    self.commands[e],
+                    arrays.contact_state[start:stop],
+                    int(g - start),
+                    int(self.episode_task[e]),
+                )
+            )
+        action_stats = self.stats["action"]
+        batch = Batch(
+            state=self.stats["state"].normalize(arrays.state[frames]),
+            l_pre=np.array([s.l_pre for s in samples], dtype=np.int64),
+            l_cur=np.array([s.l_cur for s in samples], dtype=np.int64),
+            c_pre=np.array([s.c_pre for s in samples], dtype=np.float32),
+            behavior=np.array([s.behavior for s in samples], dtype=np.int64),
+            contact=np.array([s.contact for s in samples], dtype=np.float32),
+            actions=action_stats.normalize(np.stack([s.actions for s in samples])),
+        )
+        if self.frames is not None:
+            order = np.argsort(frames)  # memmap reads in file order, then back to batch order
+            images = np.empty((len(frames), *self.frames.shape[1:]), dtype=np.uint8)
+            images[order] = self.frames[np.asarray(frames)[order]]
+            batch.images = images
+        if self.config.observation == "state":
+            batch.object_poses = self.stats["object_poses"].normalize(arrays.object_poses[frames])
+        return batch
+
+    def eval_batches(self, n_samples: int, batch_size: int, seed: int) -> list[Batch]:
+        """A fixed held-out set: the same frames and conditions at every evaluation."""
+        if not self.eval_episodes:
+            return []
+        rng = np.random.default_rng(seed)
+        frames = self.frames_of(self.eval_episodes)
+        picks = rng.choice(frames, size=min(n_samples, len(frames)), replace=False)
+        return [
+            self.batch_at(rng, picks[i : i + batch_size])
+            for i in range(0, len(picks), batch_size)
+        ]
+
+
+def to_model(
+    batch: Batch, tokens: InstructionTokens, device: torch.device | str = "cpu"
+) -> tuple[ModelInputs, Targets]:
+    """Tensors for `SwitchVLAModel` (instructions looked up in the task table)."""
+    inputs = ModelInputs(
+        state=torch.from_numpy(batch.state),
+        l_cur=tokens.select(torch.from_numpy(batch.l_cur)),
+        l_pre=tokens.select(torch.from_numpy(batch.l_pre)),
+        c_pre=torch.from_numpy(batch.c_pre),
+        images=None if batch.images is None else torch.from_numpy(batch.images),
+        object_poses=None if batch.object_poses is None else torch.from_numpy(batch.object_poses),
+    )
+    targets = Targets(
+        actions=torch.from_numpy(np.ascontiguousarray(batch.actions, dtype=np.float32)),
+        contact=torch.from_numpy(batch.contact),
+        behavior=torch.from_numpy(batch.behavior),
+    )
+    return inputs.to(device), targets.to(device)
+

@@ -1,0 +1,59 @@
+"""Held-out figures of a model: sampled-chunk error, flow loss, contact and behavior accuracy.
+
+The held-out batches, the flow noise and the flow times are fixed (seeded), so successive
+evaluations of one run differ only by the weights. Action error is the MSE of chunks sampled
+with the inference Euler steps against the targets, in normalised units (1.0 = predicting the
+mean), overall and per behavior.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import torch
+
+from switchvla.policy.data import Batch, to_model
+from switchvla.policy.language import InstructionTokens
+from switchvla.policy.modeling_switchvla import SwitchVLAModel
+from switchvla.policy.sampling import ADVANCE, FORWARD, ROLLBACK
+
+BEHAVIOR_NAMES = {FORWARD: "forward", ROLLBACK: "rollback", ADVANCE: "advance"}
+
+
+@torch.no_grad()
+def evaluate(
+    model: SwitchVLAModel,
+    batches: list[Batch],
+    tokens: InstructionTokens,
+    device: torch.device | str = "cpu",
+    seed: int = 0,
+) -> dict[str, float]:
+    if not batches:
+        return {}
+    model.eval()
+    generator = torch.Generator(device=device).manual_seed(seed)
+    sums: dict[str, float] = defaultdict(float)
+    counts: dict[str, float] = defaultdict(float)
+    for batch in batches:
+        inputs, targets = to_model(batch, tokens, device)
+        n = len(batch)
+        prediction = model.sample(inputs, generator=generator)
+        error = (prediction.actions - targets.actions).pow(2).mean(dim=(1, 2))
+        sums["action_mse"] += float(error.sum())
+        counts["action_mse"] += n
+        for behavior, name in BEHAVIOR_NAMES.items():
+            chosen = targets.behavior == behavior
+            sums[f"action_mse_{name}"] += float(error[chosen].sum())
+            counts[f"action_mse_{name}"] += float(chosen.sum())
+        losses = model(inputs, targets, generator=generator)
+        sums["flow_loss"] += float(losses["action"]) * n
+        counts["flow_loss"] += n
+        if prediction.contact_probability is not None:
+            hits = (prediction.contact_probability >= 0.5).float() == targets.contact
+            sums["contact_acc"] += float(hits.sum())
+            counts["contact_acc"] += n
+        if prediction.behavior_probabilities is not None:
+            hits = prediction.behavior_probabilities.argmax(-1) == targets.behavior
+            sums["behavior_acc"] += float(hits.sum())
+            counts["behavior_acc"] += n
+    return {k: sums[k] / counts[k] for k in sums if counts[k] > 0}

@@ -1,0 +1,94 @@
+"""`load_policy(path, config)`: a checkpoint -> a ready `Policy`, checked against the app config.
+
+`path` is a checkpoint file, a `checkpoints/` folder or a training run folder. Everything the
+policy needs travels in the file (EMA weights, model config, normalisation stats, tasks, home
+poses, inference settings); `config` (the evaluation's AppConfig) is only checked against it:
+robot size, scene, tasks and cameras must agree, or a `CheckpointError` names the file and
+what differs. Inference settings in `config.raw["policy"]["inference"]` (when the evaluation
+composes a policy group) override the checkpoint's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from switchvla.config import AppConfig
+from switchvla.policy.checkpoint import (
+    CheckpointError,
+    PolicyCheckpoint,
+    load_weights,
+    read_checkpoint,
+    resolve_checkpoint,
+)
+from switchvla.policy.inference import InferenceSettings, SwitchVLAPolicy
+from switchvla.policy.modeling_switchvla import SwitchVLAModel
+
+
+def build_model(checkpoint: PolicyCheckpoint, file: str | Path) -> SwitchVLAModel:
+    """The network of a checkpoint, its weights loaded (no pretrained download or load)."""
+    model = SwitchVLAModel(checkpoint.model_config, load_pretrained=False)
+    load_weights(model, checkpoint.weights, file)
+    return model.eval()
+
+
+def check_compatible(checkpoint: PolicyCheckpoint, config: AppConfig, file: Path) -> None:
+    model = checkpoint.model_config
+    problems = []
+    dim = config.robot.command_dim
+    if model.action_dim != dim or model.state_dim != dim:
+        problems.append(
+            f"model acts on {model.action_dim} commands from {model.state_dim} states, robot "
+            f"{config.robot.name!r} has {dim}"
+        )
+    if checkpoint.scene and checkpoint.scene != config.scene.name:
+        problems.append(f"trained on scene {checkpoint.scene!r}, config is {config.scene.name!r}")
+    trained = sorted(checkpoint.tasks.names)
+    configured = sorted(t.name for t in config.tasks)
+    if trained != configured:
+        problems.append(f"tasks {trained} in the checkpoint, {configured} in the config")
+    if model.observation == "rgb":
+        missing = [c for c in model.cameras if c not in config.sim.cameras]
+        if missing or not config.sim.render:
+            problems.append(
+                f"needs rendered cameras {model.cameras}; sim.cameras is {list(config.sim.cameras)}"
+                f" and sim.render {config.sim.render}"
+            )
+    else:
+        objects = {o.name for o in config.scene.objects}
+        missing = [o for o in model.object_names if o not in objects]
+        if missing:
+            problems.append(f"state observation needs objects {missing} absent from the scene")
+    if problems:
+        raise CheckpointError(file, "does not match the config: " + "; ".join(problems))
+
+
+def inference_settings(checkpoint: PolicyCheckpoint, config: AppConfig | None) -> InferenceSettings:
+    merged: dict[str, Any] = dict(checkpoint.inference)
+    if config is not None:
+        policy = config.raw.get("policy") or {}
+        merged.update(dict(policy.get("inference") or {}))
+    return InferenceSettings.from_dict(merged)
+
+
+def load_policy(
+    path: str | Path, config: AppConfig, *, device: str | torch.device | None = None
+) -> SwitchVLAPolicy:
+    file = resolve_checkpoint(path)
+    checkpoint = read_checkpoint(file)
+    check_compatible(checkpoint, config, file)
+    model = build_model(checkpoint, file)
+    try:
+        settings = inference_settings(checkpoint, config)
+    except (TypeError, ValueError) as error:
+        raise CheckpointError(file, f"bad inference settings ({error})") from None
+    return SwitchVLAPolicy(
+        model,
+        checkpoint.stats,
+        checkpoint.tasks,
+        settings,
+        home_poses=checkpoint.home_poses,
+        device=device or ("cuda" if torch.cuda.is_available() else "cpu"),
+    )

@@ -1,0 +1,137 @@
+"""The SwitchVLA training sampler (Algorithm 1, corrected as in DESIGN.md section 2).
+
+One demonstration frame t of task l becomes one of three training samples:
+
+- with probability P_cur, **forward**: l_cur = l, l_pre ~ U(all tasks), c_pre ~ U{0, 1},
+  target a_{t+1..t+K} (padded with the last action), b = 0;
+- otherwise l_cur ~ U(tasks \\ {l}), l_pre = l, c_pre = c_t, and
+  - c_t = 1, **rollback**: target a_{t-1}, a_{t-2}, ..., a_{t-K} (padded with a_0), b = 1;
+  - c_t = 0, **advance**: target the controller's minimum-jerk path from a_t to the home pose
+    of l_cur, sampled at the control rate and padded with the home pose to K, b = 2.
+
+Index convention. The paper writes q_t = a_t: its a_t is the command that brought the robot to
+q_t. In our datasets frame t holds the observation at step t and the command issued *after*
+seeing it (`action[t]`, executed during t -> t+1). So with `commands` = [state[0], action[0],
+action[1], ...] (length T + 1), the paper's a_k is `commands[k]`:
+
+    forward  a_{t+1..t+K}  = action[t .. t+K-1]            (row 0: what to do now)
+    rollback a_{t-1..t-K}  = action[t-2], ..., action[0], state[0], state[0], ...
+    advance  path from a_t = action[t-1] (state[0] at t = 0) to the home pose
+
+The contact label c_t is the frame's `contact_state`; it is also the contact head's target in
+every branch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+FORWARD, ROLLBACK, ADVANCE = 0, 1, 2
+
+#: advance(start_command (D,), task_index) -> (n, D) commands after the start, ending at home.
+AdvancePath = Callable[[np.ndarray, int], np.ndarray]
+
+
+@dataclass(frozen=True)
+class SwitchSample:
+    l_pre: int  # task index of the previous instruction
+    l_cur: int  # task index of the current instruction
+    c_pre: int  # previous contact state given to the model
+    behavior: int  # FORWARD / ROLLBACK / ADVANCE
+    contact: int  # c_t, the contact head's target
+    actions: np.ndarray  # (K, D) absolute command targets (not normalised)
+
+
+def command_sequence(state: np.ndarray, action: np.ndarray) -> np.ndarray:
+    """[state[0], action[0], ..., action[T-1]]: the paper's a_0 .. a_T of one episode."""
+    return np.concatenate([np.asarray(state[:1]), np.asarray(action)], axis=0)
+
+
+def forward_chunk(commands: np.ndarray, t: int, k: int) -> np.ndarray:
+    """a_{t+1..t+K}, the last command repeated past the episode's end."""
+    index = np.minimum(np.arange(t + 1, t + 1 + k), len(commands) - 1)
+    return commands[index]
+
+
+def rollback_chunk(commands: np.ndarray, t: int, k: int) -> np.ndarray:
+    """a_{t-1}, a_{t-2}, ..., a_{t-K}: retrace the visited commands, a_0 repeated before 0."""
+    index = np.maximum(np.arange(t - 1, t - 1 - k, -1), 0)
+    return commands[index]
+
+
+def pad_path(path: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray:
+    """The first K commands of a control-rate path, the goal repeated after it ends."""
+    path = np.asarray(path, dtype=float).reshape(-1, len(goal))[:k]
+    if len(path) < k:
+        path = np.concatenate([path, np.tile(goal, (k - len(path), 1))], axis=0)
+    return path
+
+
+class SwitchSampler:
+    """Draws (conditions, behavior, target chunk) for one frame, as in the docstring."""
+
+    def __init__(
+        self,
+        n_tasks: int,
+        chunk_size: int,
+        p_cur: float,
+        advance_path: AdvancePath,
+    ) -> None:
+        if n_tasks < 1:
+            raise ValueError("the sampler needs at least one task")
+        if not 0.0 <= p_cur <= 1.0:
+            raise ValueError(f"p_cur must be in [0, 1], got {p_cur}")
+        self.n_tasks, self.chunk_size, self.p_cur = n_tasks, chunk_size, float(p_cur)
+        self.advance_path = advance_path
+
+    def sample(
+        self,
+        rng: np.random.Generator,
+        commands: np.ndarray,
+        contact: np.ndarray,
+        t: int,
+        task: int,
+    ) -> SwitchSample:
+        """A sample for frame `t` of an episode of task index `task`.
+
+        `commands` is the episode's `command_sequence` (T + 1 rows), `contact` its (T,) labels.
+        With a single task there is nothing to switch to, so every sample is forward.
+        """
+        k = self.chunk_size
+        c_t = int(contact[t])
+        if self.n_tasks == 1 or rng.random() < self.p_cur:
+            return SwitchSample(
+                l_pre=int(rng.integers(self.n_tasks)),
+                l_cur=task,
+                c_pre=int(rng.integers(2)),
+                behavior=FORWARD,
+                contact=c_t,
+                actions=forward_chunk(commands, t, k),
+            )
+        other = int(rng.integers(self.n_tasks - 1))
+        l_cur = other + int(other >= task)  # uniform over the tasks except `task`
+        if c_t == 1:
+            behavior, actions = ROLLBACK, rollback_chunk(commands, t, k)
+        else:
+            behavior = ADVANCE
+            path = self.advance_path(commands[t], l_cur)
+            goal = path[-1] if len(path) else commands[t]
+            actions = pad_path(path, goal, k)
+        return SwitchSample(
+            l_pre=task, l_cur=l_cur, c_pre=c_t, behavior=behavior, contact=c_t, actions=actions
+        )
+
+
+def home_path_function(home_poses, task_names: list[str]) -> AdvancePath:
+    """An `AdvancePath` from `control.home_poses.HomePoses` (with PathLimits) by task index."""
+
+    def advance(start: np.ndarray, task_index: int) -> np.ndarray:
+        name = task_names[task_index]
+        path = home_poses.advance_path(start, name)
+        targets = path.targets
+        return targets if len(targets) else np.asarray(home_poses[name])[None]
+
+    return advance

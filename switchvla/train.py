@@ -1,0 +1,392 @@
+"""Train a SwitchVLA policy: `python -m switchvla.train scene=workstation1 policy=switchvla
+dataset=DIR [train=cpu] [policy.model=cpu] [train.steps=300] ...` (hydra overrides).
+
+Multi-process: `torchrun --nproc_per_node N -m switchvla.train ...` (DDP; gloo on CPU, nccl on
+GPU); the batch size is per process.
+
+The run folder (`train.run_dir`, default `<output_dir>/train/<scene>-<policy>-<preset>`) gets
+`config.yaml` (the resolved config), `metrics.csv` + `metrics.png` (held-out figures),
+`checkpoints/last.pt` (resume) and `checkpoints/policy.pt` (for `load_policy`), and the
+decoded-frame cache `cache/`. Every file is written atomically. Killed and rerun with the same
+command, training continues from the last checkpoint; the per-step random streams are derived
+from (seed, rank, step), so a resumed run draws what the uninterrupted one would have.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import time
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from omegaconf import OmegaConf
+from tqdm import tqdm
+
+from control.safety_filter_config import SafetyFilterConfig
+from control.trajectory import PathLimits
+from robots.description import RobotConfig
+from switchvla.config import compose_config
+from switchvla.io_utils import atomic_path
+from switchvla.policy.checkpoint import (
+    CHECKPOINT_DIR,
+    POLICY_FILE,
+    RESUME_FILE,
+    CheckpointError,
+    PolicyCheckpoint,
+    load_weights,
+    read_checkpoint,
+    save_checkpoint,
+)
+from switchvla.policy.configuration_switchvla import SwitchVLAConfig, make_config
+from switchvla.policy.data import TrainingData, to_model
+from switchvla.policy.ema import EMA
+from switchvla.policy.evaluation import evaluate
+from switchvla.policy.inference import InferenceSettings
+from switchvla.policy.language import InstructionEncoder
+from switchvla.policy.metrics_log import MetricsLog
+from switchvla.policy.modeling_switchvla import SwitchVLAModel, count_parameters
+
+log = logging.getLogger("switchvla.train")
+#: Top-level keys that are not in configs/config.yaml's defaults (added with `+`).
+EXTRA_KEYS = ("dataset",)
+GROUPS = {"policy": "switchvla", "train": "default"}
+
+
+# --- configuration ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TrainSettings:
+    name: str
+    steps: int
+    batch_size: int
+    lr: float
+    weight_decay: float
+    betas: tuple[float, float]
+    warmup_steps: int
+    grad_clip: float
+    ema_decay: float
+    bf16: bool
+    device: str
+    threads: int
+    seed: int
+    holdout_fraction: float
+    split_seed: int
+    eval_every: int
+    eval_samples: int
+    checkpoint_every: int
+    run_dir: str | None
+
+    @staticmethod
+    def from_dict(raw: dict[str, Any]) -> TrainSettings:
+        known = {f.name for f in fields(TrainSettings)}
+        unknown, missing = sorted(set(raw) - known), sorted(known - set(raw))
+        if unknown or missing:
+            raise ValueError(f"train config: unknown keys {unknown}, missing keys {missing}")
+        settings = TrainSettings(**{**raw, "betas": tuple(raw["betas"])})
+        if settings.device not in ("auto", "cpu", "cuda"):
+            raise ValueError(f"train.device {settings.device!r}; valid: ['auto', 'cpu', 'cuda']")
+        for name in ("steps", "batch_size", "eval_every", "checkpoint_every", "eval_samples"):
+            if getattr(settings, name) < 1:
+                raise ValueError(f"train.{name} must be at least 1")
+        return settings
+
+
+def model_config_from(policy: dict[str, Any], object_names: list[str]) -> SwitchVLAConfig:
+    """The policy group's preset + overrides + variant flags as one `SwitchVLAConfig`."""
+    weights = policy.get("loss_weights") or {}
+    overrides = dict(policy.get("model_overrides") or {})
+    overrides.update(
+        observation=policy.get("observation", "rgb"),
+        use_previous_instruction=bool(policy["use_previous_instruction"]),
+        use_contact=bool(policy["use_contact"]),
+        use_behavior=bool(policy["use_behavior"]),
+        action_loss_weight=float(weights.get("action", 1.0)),
+        contact_loss_weight=float(weights.get("contact", 1e-2)),
+        behavior_loss_weight=float(weights.get("behavior", 1e-4)),
+        pretrained_path=policy.get("pretrained_path"),
+    )
+    if overrides["observation"] == "state":
+        overrides["object_names"] = list(object_names)
+    return make_config(str(policy["model"]), **overrides)
+
+
+def prepare_overrides(argv: list[str]) -> list[str]:
+    """Command-line overrides -> hydra overrides: add the policy/train groups and `dataset`,
+    which configs/config.yaml does not list, with `+`."""
+    overrides = []
+    seen = set()
+    for item in argv:
+        key = item.split("=", 1)[0]
+        if key in GROUPS or key in EXTRA_KEYS:
+            item = "+" + item
+        seen.add(key.lstrip("+~"))
+        overrides.append(item)
+    for group, default in GROUPS.items():
+        if group not in seen:
+            overrides.append(f"+{group}={default}")
+    return overrides
+
+
+# --- distributed -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Process:
+    rank: int
+    world: int
+    device: torch.device
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+
+def start_process(settings: TrainSettings) -> Process:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    local = int(os.environ.get("LOCAL_RANK", "0"))
+    use_cuda = settings.device == "cuda" or (settings.device == "auto" and torch.cuda.is_available())
+    if use_cuda:
+        torch.cuda.set_device(local)
+        device = torch.device("cuda", local)
+    else:
+        device = torch.device("cpu")
+    if world > 1:
+        dist.init_process_group("nccl" if use_cuda else "gloo")
+    threads = settings.threads or max(1, (os.cpu_count() or 1) // world)
+    torch.set_num_threads(threads)
+    return Process(rank, world, device)
+
+
+def barrier(process: Process) -> None:
+    if process.world > 1:
+        dist.barrier()
+
+
+# --- helpers ---------------------------------------------------------------------------------
+def default_run_dir(raw: dict[str, Any]) -> Path:
+    policy = raw["policy"]
+    return Path(raw.get("output_dir", "outputs")) / "train" / (
+        f"{raw['scene']['name']}-{policy['name']}-{policy['model']}"
+    )
+
+
+def step_seed(seed: int, rank: int, step: int) -> int:
+    return int(np.random.SeedSequence([seed, rank, step]).generate_state(1)[0])
+
+
+def learning_rate(settings: TrainSettings, step: int) -> float:
+    """Linear warm-up over `warmup_steps`, then constant (paper appendix A.4)."""
+    if settings.warmup_steps <= 0:
+        return settings.lr
+    return settings.lr * min(1.0, (step + 1) / settings.warmup_steps)
+
+
+def write_resolved_config(run_dir: Path, raw: dict[str, Any]) -> None:
+    path = run_dir / "config.yaml"
+    text = OmegaConf.to_yaml(OmegaConf.create(raw))
+    if path.is_file() and path.read_text() != text:
+        log.warning("%s differs from this command's config; keeping the old one as %s", path,
+                    path.with_suffix(".previous.yaml"))
+        os.replace(path, path.with_suffix(".previous.yaml"))
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def path_limits(raw: dict[str, Any]) -> PathLimits:
+    robot = RobotConfig.from_dict(raw["robot"])
+    return PathLimits.from_configs(robot, SafetyFilterConfig.from_dict(raw.get("controller")))
+
+
+# --- the job ---------------------------------------------------------------------------------
+def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0
+    raw = compose_config(prepare_overrides(argv))
+    if not raw.get("dataset"):
+        raise SystemExit("dataset=DIR is required (a LeRobot-layout dataset folder)")
+    settings = TrainSettings.from_dict(raw["train"])
+    process = start_process(settings)
+    try:
+        train(raw, settings, process)
+    finally:
+        if process.world > 1 and dist.is_initialized():
+            dist.destroy_process_group()
+    return 0
+
+
+def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> None:
+    run_dir = Path(settings.run_dir) if settings.run_dir else default_run_dir(raw)
+    checkpoints = run_dir / CHECKPOINT_DIR
+    if process.main:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        write_resolved_config(run_dir, raw)
+    policy_raw = raw["policy"]
+    inference = InferenceSettings.from_dict(policy_raw.get("inference"))
+    # The model config needs the dataset's object names (state observation) before the data.
+    from switchvla.data.lerobot_reader import DatasetReader
+
+    object_names = list(DatasetReader(raw["dataset"]).spec.object_names)
+    config = model_config_from(policy_raw, object_names)
+    limits = path_limits(raw)
+
+    def load_data(build: bool) -> TrainingData:
+        return TrainingData(
+            raw["dataset"],
+            config,
+            limits,
+            p_cur=float(policy_raw["p_cur"]),
+            holdout_fraction=settings.holdout_fraction,
+            split_seed=settings.split_seed,
+            cache_dir=run_dir / "cache",
+            build_cache=build,
+            progress=process.main,
+        )
+
+    if process.main:
+        data = load_data(True)
+    barrier(process)  # rank 0 has decoded the frames; the others map the same file
+    if not process.main:
+        data = load_data(False)
+    encoder = InstructionEncoder(config)
+    tokens = data.tokens(encoder).to(process.device)
+
+    torch.manual_seed(settings.seed)  # identical initial weights on every rank
+    model = SwitchVLAModel(config).to(process.device)
+    ema = EMA(model, settings.ema_decay)
+    optimizer = torch.optim.AdamW(
+        [p for p in model.parameters() if p.requires_grad],
+        lr=settings.lr,
+        betas=settings.betas,
+        weight_decay=settings.weight_decay,
+    )
+    metrics = MetricsLog(run_dir)
+    start_step, elapsed_before = 0, 0.0
+    resume_file = checkpoints / RESUME_FILE
+    if resume_file.is_file():
+        state = read_checkpoint(resume_file)
+        if state.training is None:
+            raise CheckpointError(resume_file, "has no training state to resume from")
+        load_weights(model, state.training["model"], resume_file)
+        ema.load_state_dict(state.training["ema"])
+        optimizer.load_state_dict(state.training["optimizer"])
+        start_step = int(state.training["step"])
+        elapsed_before = float(state.training.get("elapsed_s", 0.0))
+        metrics.resume(start_step)
+        if process.main:
+            log.info("resuming %s at step %d", run_dir, start_step)
+    ema.model.to(process.device)
+    if process.main:
+        log.info(
+            "model %s: %.2fM parameters (%.2fM trainable); %d train / %d held-out episodes; "
+            "global batch %d",
+            config.preset,
+            count_parameters(model) / 1e6,
+            count_parameters(model, trainable_only=True) / 1e6,
+            len(data.train_episodes),
+            len(data.eval_episodes),
+            settings.batch_size * process.world,
+        )
+    if process.world > 1:
+        device_ids = [process.device.index] if process.device.type == "cuda" else None
+        network = torch.nn.parallel.DistributedDataParallel(model, device_ids=device_ids)
+    else:
+        network = model
+    eval_batches = data.eval_batches(settings.eval_samples, settings.batch_size, settings.seed)
+
+    def checkpoint(step: int, elapsed: float) -> None:
+        policy = PolicyCheckpoint(
+            model_config=config,
+            weights=ema.model.state_dict(),
+            stats=data.stats,
+            tasks=data.tasks,
+            home_poses={k: v.tolist() for k, v in data.home_poses.poses.items()},
+            scene=str(raw["scene"]["name"]),
+            step=step,
+            inference=inference.to_dict(),
+            training={
+                "model": model.state_dict(),
+                "ema": ema.state_dict(),
+                "optimizer": optimizer.state_dict(),
+                "step": step,
+                "elapsed_s": elapsed,
+            },
+        )
+        save_checkpoint(checkpoints / RESUME_FILE, policy, with_training=True)
+        save_checkpoint(checkpoints / POLICY_FILE, policy, with_training=False)
+
+    autocast = torch.autocast(process.device.type, dtype=torch.bfloat16, enabled=settings.bf16)
+    bar = tqdm(
+        total=settings.steps, initial=start_step, desc="train", disable=not process.main,
+        dynamic_ncols=True,
+    )
+    window: dict[str, list[float]] = {}
+    window_samples, window_time = 0, 0.0
+    started = time.perf_counter()
+    for step in range(start_step, settings.steps):
+        tick = time.perf_counter()
+        model.train()
+        rng = np.random.default_rng(step_seed(settings.seed, process.rank, step))
+        batch = data.sample_batch(rng, settings.batch_size)
+        inputs, targets = to_model(batch, tokens, process.device)
+        generator = torch.Generator(device=process.device).manual_seed(
+            step_seed(settings.seed + 1, process.rank, step)
+        )
+        for group in optimizer.param_groups:
+            group["lr"] = learning_rate(settings, step)
+        with autocast:
+            losses = network(inputs, targets, generator=generator)
+        optimizer.zero_grad(set_to_none=True)
+        losses["total"].backward()
+        if settings.grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(model.parameters(), settings.grad_clip)
+        optimizer.step()
+        ema.update(model)
+        for key, value in losses.items():
+            window.setdefault(key, []).append(float(value.detach()))
+        window_samples += settings.batch_size * process.world
+        window_time += time.perf_counter() - tick
+        done = step + 1
+        bar.update(1)
+        bar.set_postfix(
+            loss=f"{window['total'][-1]:.3f}",
+            samples_s=f"{window_samples / max(window_time, 1e-9):.1f}",
+        )
+        if done % settings.eval_every == 0 or done == settings.steps:
+            if process.main:
+                row = {
+                    "step": float(done),
+                    "samples_seen": float(done * settings.batch_size * process.world),
+                    "lr": float(learning_rate(settings, step)),
+                    "samples_per_s": window_samples / max(window_time, 1e-9),
+                    "elapsed_s": elapsed_before + time.perf_counter() - started,
+                }
+                row.update({f"train_{k if k != 'total' else 'loss'}": float(np.mean(v))
+                            for k, v in window.items()})
+                figures = evaluate(ema.model, eval_batches, tokens, process.device, settings.seed)
+                row.update({f"eval_{k}": v for k, v in figures.items()})
+                metrics.append(row)
+                bar.write(
+                    f"step {done}: loss {row['train_loss']:.4f}, "
+                    + ", ".join(f"{k} {v:.4f}" for k, v in figures.items())
+                    + f", {row['samples_per_s']:.1f} samples/s"
+                )
+            window, window_samples, window_time = {}, 0, 0.0
+            barrier(process)
+        if done % settings.checkpoint_every == 0 or done == settings.steps:
+            if process.main:
+                checkpoint(done, elapsed_before + time.perf_counter() - started)
+            barrier(process)
+    bar.close()
+    if process.main:
+        log.info("done: %s", run_dir)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

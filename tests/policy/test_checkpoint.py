@@ -1,0 +1,123 @@
+"""Checkpoints: a save/load round trip reproduces outputs exactly; a corrupt or mismatched
+checkpoint fails with an error naming the file and what is wrong."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from switchvla.config import load_config
+from switchvla.policy.checkpoint import (
+    CheckpointError,
+    PolicyCheckpoint,
+    read_checkpoint,
+    save_checkpoint,
+)
+from switchvla.policy.data import TaskTable
+from switchvla.policy.loading import build_model, load_policy
+from switchvla.policy.modeling_switchvla import SwitchVLAModel
+from switchvla.policy.normalization import NormStats
+from switchvla.sim.observation import Observation
+from tests.policy.helpers import TASKS
+from tests.policy.test_model import inputs_for
+
+
+@pytest.fixture(scope="module")
+def app_config():
+    return load_config(["scene=workstation1"])
+
+
+def make_checkpoint(config, app_config) -> tuple[PolicyCheckpoint, SwitchVLAModel]:
+    torch.manual_seed(3)
+    model = SwitchVLAModel(config).eval()
+    rng = np.random.default_rng(0)
+    stats = {
+        "state": NormStats.fit(rng.normal(size=(50, 16))),
+        "action": NormStats.fit(rng.normal(size=(50, 16))),
+    }
+    tasks = TaskTable([t[0] for t in TASKS], [t[1] for t in TASKS])
+    home = {t[0]: app_config.robot.home_command.tolist() for t in TASKS}
+    checkpoint = PolicyCheckpoint(
+        config, model.state_dict(), stats, tasks, home, scene="workstation1", step=7,
+        inference={"replan_every": 2},
+    )
+    return checkpoint, model
+
+
+def observation(app_config, seed: int = 0) -> Observation:
+    rng = np.random.default_rng(seed)
+    return Observation(
+        step=0,
+        time_s=0.0,
+        images={c: rng.integers(0, 256, (128, 128, 3), dtype=np.uint8) for c in app_config.sim.cameras},
+        joint_positions=app_config.robot.home_command.copy(),
+        object_poses={},
+        articulations={},
+        gripper_contacts={},
+    )
+
+
+def test_round_trip_gives_identical_outputs(tmp_path, tiny_config, encoder, app_config):
+    checkpoint, model = make_checkpoint(tiny_config, app_config)
+    path = tmp_path / "policy.pt"
+    save_checkpoint(path, checkpoint, with_training=False)
+    loaded = read_checkpoint(path)
+    assert loaded.step == 7 and loaded.tasks == checkpoint.tasks
+    np.testing.assert_allclose(loaded.stats["action"].std, checkpoint.stats["action"].std)
+    rebuilt = build_model(loaded, path)
+    inputs, _ = inputs_for(tiny_config, encoder)
+    noise = torch.randn(3, tiny_config.chunk_size, 16)
+    first, second = model.sample(inputs, noise=noise), rebuilt.sample(inputs, noise=noise)
+    assert torch.equal(first.actions, second.actions)
+    assert torch.equal(first.contact_probability, second.contact_probability)
+
+    # The policies loaded by the evaluation's entry point act identically too.
+    policy_a = load_policy(tmp_path, app_config, device="cpu")
+    policy_b = load_policy(path, app_config, device="cpu")
+    assert policy_a.settings.replan_every == 2
+    obs = observation(app_config)
+    for _ in range(3):
+        out_a = policy_a.step(obs, "pick up lemon place on plate")
+        out_b = policy_b.step(obs, "pick up lemon place on plate")
+        np.testing.assert_array_equal(out_a.action, out_b.action)
+    assert out_a.action.shape == (16,) and np.all(np.isfinite(out_a.action))
+
+
+def test_corrupt_file_names_the_file(tmp_path, tiny_config, app_config):
+    checkpoint, _ = make_checkpoint(tiny_config, app_config)
+    path = tmp_path / "policy.pt"
+    save_checkpoint(path, checkpoint, with_training=False)
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with pytest.raises(CheckpointError, match=r"policy\.pt: unreadable or corrupt"):
+        load_policy(path, app_config)
+    (tmp_path / "other.pt").write_text("not a checkpoint")
+    with pytest.raises(CheckpointError, match="other.pt"):
+        read_checkpoint(tmp_path / "other.pt")
+    torch.save({"weights": {}}, tmp_path / "dict.pt")
+    with pytest.raises(CheckpointError, match=r"dict\.pt: not a SwitchVLA checkpoint: lacks"):
+        read_checkpoint(tmp_path / "dict.pt")
+    with pytest.raises(CheckpointError, match="no such checkpoint"):
+        read_checkpoint(tmp_path / "missing")
+
+
+def test_weights_of_another_config_name_the_mismatched_parameters(tmp_path, tiny_config, app_config):
+    checkpoint, _ = make_checkpoint(tiny_config, app_config)
+    checkpoint.model_config = tiny_config.with_overrides(use_contact=False, use_behavior=False)
+    path = tmp_path / "policy.pt"
+    save_checkpoint(path, checkpoint, with_training=False)
+    with pytest.raises(CheckpointError) as error:
+        load_policy(path, app_config)
+    message = str(error.value)
+    assert message.startswith(f"{path}: weights do not fit the model config")
+    assert "unexpected [condition_head" in message and "contact_embed" in message
+    assert "shape mismatch [condition_compress.weight (5, 41) vs model (5, 40)" in message
+
+
+def test_checkpoint_of_another_scene_or_task_list(tmp_path, tiny_config, app_config):
+    checkpoint, _ = make_checkpoint(tiny_config, app_config)
+    checkpoint.scene = "workstation2"
+    checkpoint.tasks = TaskTable(["lemon_to_plate"], ["pick up lemon place on plate"])
+    save_checkpoint(tmp_path / "policy.pt", checkpoint, with_training=False)
+    with pytest.raises(CheckpointError, match="scene 'workstation2'.*tasks"):
+        load_policy(tmp_path / "policy.pt", app_config)

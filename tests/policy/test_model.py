@@ -1,0 +1,138 @@
+"""The network on the tiny preset: losses and gradients, variants, the block-causal expert, and
+the `from_pretrained` path on a tiny random Florence-2 saved to a temp folder."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from switchvla.policy.configuration_switchvla import make_config
+from switchvla.policy.language import InstructionEncoder
+from switchvla.policy.modeling_switchvla import ModelInputs, SwitchVLAModel, Targets
+
+B = 3
+
+
+def inputs_for(config, encoder, seed: int = 0) -> tuple[ModelInputs, Targets]:
+    g = torch.Generator().manual_seed(seed)
+    tokens = encoder(["pick up lemon place on plate", "slide open upper cabinet"] * 2)
+    size = config.image_size
+    inputs = ModelInputs(
+        state=torch.randn(B, 16, generator=g),
+        l_cur=tokens.select([0, 1, 0]),
+        l_pre=tokens.select([1, 1, 0]),
+        c_pre=torch.tensor([0.0, 1.0, 1.0]),
+        images=torch.randint(0, 256, (B, len(config.cameras), size, size, 3), generator=g).to(
+            torch.uint8
+        ),
+        object_poses=torch.randn(B, 7 * len(config.object_names), generator=g)
+        if config.observation == "state"
+        else None,
+    )
+    targets = Targets(
+        actions=torch.randn(B, config.chunk_size, 16, generator=g),
+        contact=torch.tensor([0.0, 1.0, 1.0]),
+        behavior=torch.tensor([0, 1, 2]),
+    )
+    return inputs, targets
+
+
+def test_forward_backward_gives_finite_losses_and_gradients(tiny_config, encoder):
+    torch.manual_seed(0)
+    model = SwitchVLAModel(tiny_config)
+    inputs, targets = inputs_for(tiny_config, encoder)
+    losses = model(inputs, targets, generator=torch.Generator().manual_seed(0))
+    assert set(losses) == {"action", "contact", "behavior", "total"}
+    expected = losses["action"] + 1e-2 * losses["contact"] + 1e-4 * losses["behavior"]
+    torch.testing.assert_close(losses["total"], expected)
+    losses["total"].backward()
+    trainable = [(n, p) for n, p in model.named_parameters() if p.requires_grad]
+    without = [n for n, p in trainable if p.grad is None]
+    assert not without, f"parameters without gradient: {without}"
+    assert all(torch.isfinite(p.grad).all() for _, p in trainable)
+
+
+@pytest.mark.parametrize(
+    ("flags", "heads"),
+    [
+        ({"use_previous_instruction": False, "use_contact": False, "use_behavior": False}, set()),
+        ({"use_behavior": False}, {"contact"}),
+    ],
+)
+def test_table5_variants(encoder, flags, heads):
+    config = make_config("tiny", **flags)
+    model = SwitchVLAModel(config)
+    inputs, targets = inputs_for(config, encoder)
+    losses = model(inputs, targets)
+    assert set(losses) == {"action", "total"} | heads
+    prediction = model.sample(inputs)
+    assert prediction.actions.shape == (B, config.chunk_size, 16)
+    assert (prediction.contact_probability is None) == ("contact" not in heads)
+    assert prediction.behavior_probabilities is None
+
+
+def test_state_observation_uses_object_poses(encoder):
+    config = make_config("tiny", observation="state", object_names=["lemon", "plate"])
+    model = SwitchVLAModel(config)
+    assert model.vision_tower is None
+    inputs, targets = inputs_for(config, encoder)
+    inputs.images = None
+    assert torch.isfinite(model(inputs, targets)["total"])
+
+
+def test_condition_heads_do_not_see_the_noisy_actions(tiny_config, encoder):
+    """Block-causal expert: contact/behavior are the same for any noise and flow time."""
+    model = SwitchVLAModel(tiny_config).eval()
+    inputs, _ = inputs_for(tiny_config, encoder)
+    with torch.no_grad():
+        encoded = model.encode(inputs)
+        shape = (B, tiny_config.chunk_size, 16)
+        _, heads_a = model.decode(encoded, inputs.state, torch.randn(shape), torch.full((B,), 0.9))
+        _, heads_b = model.decode(encoded, inputs.state, torch.randn(shape), torch.full((B,), 0.1))
+    torch.testing.assert_close(heads_a, heads_b)
+
+
+def test_condition_changes_the_prediction(tiny_config, encoder):
+    model = SwitchVLAModel(tiny_config).eval()
+    inputs, _ = inputs_for(tiny_config, encoder)
+    noise = torch.randn(B, tiny_config.chunk_size, 16)
+    first = model.sample(inputs, noise=noise).actions
+    inputs.c_pre = 1.0 - inputs.c_pre
+    assert not torch.allclose(model.sample(inputs, noise=noise).actions, first)
+
+
+def test_bad_config_names_the_field():
+    with pytest.raises(ValueError, match="observation.*valid"):
+        make_config("tiny", observation="depth")
+    with pytest.raises(ValueError, match="unknown model preset"):
+        make_config("huge")
+    with pytest.raises(ValueError, match="use_behavior"):
+        make_config("tiny", use_contact=False)
+
+
+def test_from_pretrained_loads_a_local_florence2_folder(tmp_path, tiny_config):
+    """The real loading code, on a tiny random Florence-2 and the MiniLM tokenizer as BART's."""
+    from transformers import Florence2ForConditionalGeneration
+
+    from switchvla.policy.florence2 import florence2_config
+    from switchvla.policy.language import _load_minilm
+
+    config = tiny_config.with_overrides(language="bart", text={"vocab_size": 30522})
+    torch.manual_seed(1)
+    reference = Florence2ForConditionalGeneration(florence2_config(config))
+    reference.save_pretrained(tmp_path / "florence2")
+    _load_minilm()[0].save_pretrained(tmp_path / "florence2")
+    pretrained = config.with_overrides(pretrained_path=str(tmp_path / "florence2"))
+    model = SwitchVLAModel(pretrained)
+    ours = model.vision_tower.state_dict()
+    for name, value in reference.model.vision_tower.state_dict().items():
+        torch.testing.assert_close(ours[name], value)
+    torch.testing.assert_close(
+        model.language_model.shared.weight, reference.model.language_model.shared.weight
+    )
+    tokens = InstructionEncoder(pretrained)(["pick up lemon place on plate"])
+    assert tokens.values.dtype == torch.long and tokens.values.shape == (1, 20)
+    inputs, targets = inputs_for(pretrained, InstructionEncoder(pretrained))
+    assert torch.isfinite(model(inputs, targets)["total"])
+    with pytest.raises(ValueError, match="does not match"):
+        SwitchVLAModel(pretrained.with_overrides(text={"encoder_layers": 2}))

@@ -1,0 +1,109 @@
+"""The training sampler's three branches on a hand-made episode: labels and targets.
+
+Episode: state[k] = k and action[k] = k + 1 (each command moves one unit), so the paper's
+a_k (the command that brought the robot to q_k) is k: forward, rollback and advance targets
+can be read off directly. Frames 4..6 are in contact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from control.home_poses import HomePoses
+from control.trajectory import PathLimits, minimum_jerk_path
+from switchvla.policy.sampling import (
+    ADVANCE,
+    FORWARD,
+    ROLLBACK,
+    SwitchSampler,
+    command_sequence,
+    forward_chunk,
+    home_path_function,
+    rollback_chunk,
+)
+
+T, K = 10, 4
+STATE = np.stack([np.arange(T, dtype=float), np.zeros(T)], axis=1)
+ACTION = STATE + np.array([1.0, 0.0])
+CONTACT = np.array([0, 0, 0, 0, 1, 1, 1, 0, 0, 0])
+COMMANDS = command_sequence(STATE, ACTION)  # a_0 .. a_T = 0 .. 10
+TASKS = ["a", "b", "c"]
+LIMITS = PathLimits(velocity=np.array([3.0, 3.0]), acceleration=np.array([10.0, 10.0]), dt=1 / 15)
+HOMES = HomePoses({"a": [0.0, 0.0], "b": [-2.0, 1.0], "c": [5.0, -1.0]}, LIMITS)
+
+
+def sampler(p_cur: float) -> SwitchSampler:
+    return SwitchSampler(len(TASKS), K, p_cur, home_path_function(HOMES, TASKS))
+
+
+def test_command_sequence_is_the_papers_a():
+    np.testing.assert_array_equal(COMMANDS[:, 0], np.arange(T + 1))
+
+
+def test_forward_targets_the_next_k_commands_padded_with_the_last():
+    np.testing.assert_array_equal(forward_chunk(COMMANDS, 3, K)[:, 0], [4, 5, 6, 7])
+    np.testing.assert_array_equal(forward_chunk(COMMANDS, 8, K)[:, 0], [9, 10, 10, 10])
+
+
+def test_rollback_retraces_the_visited_commands_padded_with_a0():
+    np.testing.assert_array_equal(rollback_chunk(COMMANDS, 5, K)[:, 0], [4, 3, 2, 1])
+    np.testing.assert_array_equal(rollback_chunk(COMMANDS, 2, K)[:, 0], [1, 0, 0, 0])
+
+
+def test_forward_branch_labels():
+    rng = np.random.default_rng(0)
+    samples = [sampler(1.0).sample(rng, COMMANDS, CONTACT, 5, 1) for _ in range(200)]
+    assert all(s.behavior == FORWARD and s.l_cur == 1 for s in samples)
+    assert {s.l_pre for s in samples} == {0, 1, 2}  # l_pre ~ U(all tasks), may equal l
+    assert {s.c_pre for s in samples} == {0, 1}  # c_pre ~ U{0, 1}
+    assert all(s.contact == 1 for s in samples)  # the contact target is always c_t
+    np.testing.assert_array_equal(samples[0].actions[:, 0], [6, 7, 8, 9])
+
+
+def test_rollback_branch_in_contact():
+    rng = np.random.default_rng(1)
+    samples = [sampler(0.0).sample(rng, COMMANDS, CONTACT, 5, 1) for _ in range(100)]
+    assert all(s.behavior == ROLLBACK for s in samples)
+    assert all(s.l_pre == 1 and s.c_pre == 1 and s.contact == 1 for s in samples)
+    assert {s.l_cur for s in samples} == {0, 2}  # l_cur ~ U(tasks \ {l})
+    np.testing.assert_array_equal(samples[0].actions[:, 0], [4, 3, 2, 1])
+
+
+def test_advance_branch_out_of_contact_follows_the_minimum_jerk_path_home():
+    rng = np.random.default_rng(2)
+    samples = [sampler(0.0).sample(rng, COMMANDS, CONTACT, 2, 0) for _ in range(50)]
+    assert all(s.behavior == ADVANCE and s.l_pre == 0 and s.c_pre == 0 for s in samples)
+    assert {s.l_cur for s in samples} == {1, 2}
+    for sample in samples[:4]:
+        home = HOMES[TASKS[sample.l_cur]]
+        path = minimum_jerk_path(COMMANDS[2], home, LIMITS).targets  # from a_2 = 2
+        expected = np.concatenate([path, np.tile(home, (K, 1))])[:K]
+        np.testing.assert_allclose(sample.actions, expected)
+
+
+def test_short_advance_path_is_padded_with_the_home_pose():
+    rng = np.random.default_rng(3)
+    near = COMMANDS.copy()
+    near[2] = [0.01, 0.0]  # a_2 right next to task a's home: a path of one or two steps
+    sample = next(
+        s
+        for s in (sampler(0.0).sample(rng, near, CONTACT, 2, 2) for _ in range(50))
+        if s.l_cur == 0
+    )
+    np.testing.assert_allclose(sample.actions, np.tile(HOMES["a"], (K, 1)), atol=0.01)
+    np.testing.assert_allclose(sample.actions[-1], HOMES["a"])
+
+
+def test_branch_frequencies_follow_p_cur():
+    rng = np.random.default_rng(4)
+    s = sampler(0.7)
+    behaviors = [s.sample(rng, COMMANDS, CONTACT, 5, 0).behavior for _ in range(2000)]
+    assert np.mean(np.array(behaviors) == FORWARD) == pytest.approx(0.7, abs=0.04)
+    assert set(behaviors) == {FORWARD, ROLLBACK}  # in contact: never advance
+
+
+def test_single_task_is_always_forward():
+    rng = np.random.default_rng(5)
+    one = SwitchSampler(1, K, 0.0, home_path_function(HOMES, ["a"]))
+    assert one.sample(rng, COMMANDS, CONTACT, 5, 0).behavior == FORWARD

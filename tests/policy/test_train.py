@@ -1,0 +1,86 @@
+"""The training job: outputs, resume from the last checkpoint, and a two-process DDP run."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from switchvla.policy.checkpoint import read_checkpoint
+from switchvla.train import main, prepare_overrides
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def command(dataset: Path, run_dir: Path, steps: int, *extra: str) -> list[str]:
+    return [
+        "scene=workstation1",
+        "policy=switchvla",
+        f"dataset={dataset}",
+        "policy.model=tiny",
+        "train=cpu",
+        f"train.steps={steps}",
+        "train.batch_size=4",
+        "train.eval_every=2",
+        "train.checkpoint_every=2",
+        "train.eval_samples=8",
+        "train.threads=1",
+        f"train.run_dir={run_dir}",
+        *extra,
+    ]
+
+
+def test_overrides_add_the_policy_and_train_groups():
+    assert prepare_overrides(["dataset=/d", "scene=workstation1"]) == [
+        "+dataset=/d",
+        "scene=workstation1",
+        "+policy=switchvla",
+        "+train=default",
+    ]
+    assert prepare_overrides(["policy=vla_base", "train=cpu"]) == ["+policy=vla_base", "+train=cpu"]
+
+
+def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path):
+    resumed, straight = tmp_path / "resumed", tmp_path / "straight"
+    main(command(dataset_dir, resumed, 4))
+    for name in ("config.yaml", "metrics.csv", "metrics.png", "checkpoints/last.pt",
+                 "checkpoints/policy.pt"):
+        assert (resumed / name).is_file(), name
+    assert read_checkpoint(resumed / "checkpoints" / "last.pt").step == 4
+    main(command(dataset_dir, resumed, 6))  # the rerun continues at step 4
+    main(command(dataset_dir, straight, 6))
+    a = read_checkpoint(resumed / "checkpoints" / "last.pt")
+    b = read_checkpoint(straight / "checkpoints" / "last.pt")
+    assert a.step == b.step == 6
+    for name, value in b.weights.items():
+        torch.testing.assert_close(a.weights[name], value, msg=name)
+    with open(resumed / "metrics.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [float(r["step"]) for r in rows] == [2.0, 4.0, 6.0]
+    assert {"eval_action_mse", "eval_contact_acc", "eval_behavior_acc"} <= set(rows[0])
+
+
+@pytest.mark.parametrize("policy", ["vla_base", "vla_base_contact"])
+def test_table5_variants_train(dataset_dir, tmp_path, policy):
+    main(command(dataset_dir, tmp_path / policy, 2, f"policy={policy}"))
+    checkpoint = read_checkpoint(tmp_path / policy)
+    assert checkpoint.model_config.use_behavior is False
+    assert checkpoint.model_config.use_contact is (policy == "vla_base_contact")
+
+
+def test_two_process_ddp(dataset_dir, tmp_path):
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
+    result = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+         "-m", "switchvla.train", *command(dataset_dir, tmp_path / "ddp", 3)],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=240,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "global batch 8" in result.stderr
+    checkpoint = read_checkpoint(tmp_path / "ddp")
+    assert checkpoint.step == 3
