@@ -15,8 +15,6 @@ import numpy as np
 
 from robots.description import RobotConfig
 
-#: Franka Panda joint acceleration limits (rad/s^2), from the Franka datasheet; URDFs lack them.
-PANDA_ACCELERATION_LIMIT = (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0)
 
 #: Per-solver options that make answers accurate enough for a safety filter. OSQP's defaults
 #: stop at a 4.5e-3 error in our tests; these give 1e-6 (polishing recovers the active set).
@@ -56,7 +54,8 @@ class SafetyFilterConfig:
     #: Fraction of the URDF velocity limit the target may move at.
     velocity_factor: float = 1.0
     #: Arm joint acceleration limits (rad/s^2), one per arm joint, applied to every arm.
-    acceleration_limit: tuple[float, ...] = PANDA_ACCELERATION_LIMIT
+    #: None: the robot config's `arm_acceleration_limit` (URDFs carry no acceleration limits).
+    acceleration_limit: tuple[float, ...] | None = None
     #: Fraction of `acceleration_limit` the target may accelerate at.
     acceleration_factor: float = 1.0
     #: Gripper acceleration (m/s^2) used only for minimum-jerk paths (the filter clips the
@@ -107,7 +106,7 @@ class SafetyFilterConfig:
                 f"controller config: unknown field(s) {unknown}; valid: {sorted(known)}"
             )
         values = dict(raw)
-        if "acceleration_limit" in values:
+        if values.get("acceleration_limit") is not None:
             values["acceleration_limit"] = tuple(float(v) for v in values["acceleration_limit"])
         return SafetyFilterConfig(**values)
 
@@ -123,12 +122,13 @@ class SafetyFilterConfig:
 
     def command_acceleration(self, robot: RobotConfig) -> np.ndarray:
         """Acceleration limits (units/s^2) of the 16 command values after `acceleration_factor`."""
-        if len(self.acceleration_limit) != robot.arm_dof:
+        limit = self.acceleration_limit or robot.arm_acceleration_limit
+        if len(limit) != robot.arm_dof:
             raise ValueError(
-                f"controller.acceleration_limit has {len(self.acceleration_limit)} values, "
+                f"controller.acceleration_limit has {len(limit)} values, "
                 f"expected {robot.arm_dof} (one per arm joint of {robot.name})"
             )
-        arm = list(self.acceleration_limit) * robot.n_arms
+        arm = list(limit) * robot.n_arms
         grip = [self.gripper_acceleration_limit] * robot.n_arms
         return self.acceleration_factor * np.array(arm + grip, dtype=float)
 
@@ -163,7 +163,7 @@ class SafetyFilterConfig:
             )
         if not isinstance(self.collision, bool):
             raise ValueError(f"controller.collision must be true or false, got {self.collision!r}")
-        for i, value in enumerate(self.acceleration_limit):
+        for i, value in enumerate(self.acceleration_limit or ()):
             _check_number(f"acceleration_limit[{i}]", value, "> 0", lambda v: v > 0)
         kinds = ("self", "cross", "environment")
         if set(self.min_distance) != set(kinds):

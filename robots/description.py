@@ -89,6 +89,7 @@ class RobotConfig:
     actuator: ActuatorConfig
     wrist_camera: CameraMount
     collision: CollisionConfig
+    arm_acceleration_limit: tuple[float, ...] = ()
     colors: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
     @staticmethod
@@ -143,6 +144,7 @@ class RobotConfig:
                         tuple(pair) for pair in collision.get("extra_disabled_pairs", ())
                     ),
                 ),
+                arm_acceleration_limit=tuple(float(v) for v in raw["arm_acceleration_limit"]),
                 colors={k: tuple(v) for k, v in raw.get("colors", {}).items()},
             )
         except KeyError as missing:
@@ -156,6 +158,11 @@ class RobotConfig:
         n = len(self.arm_joints)
         if len(self.actuator.kp) != n:
             raise ValueError(f"robot.actuator.kp has {len(self.actuator.kp)} values, expected {n}")
+        if len(self.arm_acceleration_limit) != n:
+            raise ValueError(
+                f"robot.arm_acceleration_limit has {len(self.arm_acceleration_limit)} values, "
+                f"expected {n}"
+            )
         if len(self.home_arm) != n:
             raise ValueError(f"robot.home_arm has {len(self.home_arm)} values, expected {n}")
         if not self.arms:

@@ -7,9 +7,10 @@ solver: daqp
 control_hz: 15.0
 # Position limits: distance (rad) kept from each arm joint's URDF limit.
 position_margin: 0.02
-# Fractions of the URDF velocity limits and of acceleration_limit (rad/s^2, Franka datasheet).
+# Fractions of the URDF velocity limits and of the acceleration limits (rad/s^2; null: the
+# robot config's arm_acceleration_limit).
 velocity_factor: 1.0
-acceleration_limit: [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
+acceleration_limit: null
 acceleration_factor: 1.0
 # m/s^2, used only by minimum-jerk paths (the filter clips grippers to their range only).
 gripper_acceleration_limit: 2.0

@@ -20,6 +20,8 @@ tcp_frame: panda_hand_tcp
 arms:
   left:  {prefix: "left/",  base_xyz: [0.0, 0.30, 0.0], base_rpy: [0.0, 0.0, 0.0]}
   right: {prefix: "right/", base_xyz: [0.0, -0.30, 0.0], base_rpy: [0.0, 0.0, 0.0]}
+# rad/s^2 per arm joint, from the Franka datasheet (URDFs carry no acceleration limits).
+arm_acceleration_limit: [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
 home_arm: [0.0, -0.6, 0.0, -2.3, 0.0, 1.75, 0.785]
 home_gripper: 0.04
 actuator:

@@ -112,7 +112,8 @@ class MotionBuilder:
         feasible = [goal for goal, ok in solutions if ok]
         if not feasible:
             raise UnreachableError(f"arm {arm_index} cannot reach {np.round(tcp_pose[:3, 3], 3)}")
-        self.joints(max(feasible, key=lambda goal: self._limit_margin(goal, arm_index)), arm_index, speed)
+        best = max(feasible, key=lambda goal: self._limit_margin(goal, arm_index))
+        self.joints(best, arm_index, speed)
 
     def _limit_margin(self, command: np.ndarray, arm_index: int) -> float:
         """Smallest distance to a joint limit, as a fraction of each joint's range."""
