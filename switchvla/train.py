@@ -117,17 +117,20 @@ def model_config_from(policy: dict[str, Any], object_names: list[str]) -> Switch
 
 def prepare_overrides(argv: list[str]) -> list[str]:
     """Command-line overrides -> hydra overrides: add the policy/train groups and `dataset`,
-    which configs/config.yaml does not list, with `+`."""
-    overrides = []
-    seen = set()
+    which configs/config.yaml does not list, with `+` (the last choice of a group wins)."""
+    overrides: list[str] = []
+    chosen: dict[str, int] = {}
     for item in argv:
-        key = item.split("=", 1)[0]
+        key = item.split("=", 1)[0].lstrip("+~")
         if key in GROUPS or key in EXTRA_KEYS:
-            item = "+" + item
-        seen.add(key.lstrip("+~"))
+            item = "+" + item.lstrip("+")
+            if key in chosen:
+                overrides[chosen[key]] = item
+                continue
+            chosen[key] = len(overrides)
         overrides.append(item)
     for group, default in GROUPS.items():
-        if group not in seen:
+        if group not in chosen:
             overrides.append(f"+{group}={default}")
     return overrides
 
@@ -148,7 +151,9 @@ def start_process(settings: TrainSettings) -> Process:
     world = int(os.environ.get("WORLD_SIZE", "1"))
     rank = int(os.environ.get("RANK", "0"))
     local = int(os.environ.get("LOCAL_RANK", "0"))
-    use_cuda = settings.device == "cuda" or (settings.device == "auto" and torch.cuda.is_available())
+    use_cuda = settings.device == "cuda" or (
+        settings.device == "auto" and torch.cuda.is_available()
+    )
     if use_cuda:
         torch.cuda.set_device(local)
         device = torch.device("cuda", local)
@@ -169,8 +174,10 @@ def barrier(process: Process) -> None:
 # --- helpers ---------------------------------------------------------------------------------
 def default_run_dir(raw: dict[str, Any]) -> Path:
     policy = raw["policy"]
-    return Path(raw.get("output_dir", "outputs")) / "train" / (
-        f"{raw['scene']['name']}-{policy['name']}-{policy['model']}"
+    return (
+        Path(raw.get("output_dir", "outputs"))
+        / "train"
+        / (f"{raw['scene']['name']}-{policy['name']}-{policy['model']}")
     )
 
 
@@ -189,8 +196,11 @@ def write_resolved_config(run_dir: Path, raw: dict[str, Any]) -> None:
     path = run_dir / "config.yaml"
     text = OmegaConf.to_yaml(OmegaConf.create(raw))
     if path.is_file() and path.read_text() != text:
-        log.warning("%s differs from this command's config; keeping the old one as %s", path,
-                    path.with_suffix(".previous.yaml"))
+        log.warning(
+            "%s differs from this command's config; keeping the old one as %s",
+            path,
+            path.with_suffix(".previous.yaml"),
+        )
         os.replace(path, path.with_suffix(".previous.yaml"))
     with atomic_path(path) as tmp:
         tmp.write_text(text)
@@ -323,7 +333,10 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
 
     autocast = torch.autocast(process.device.type, dtype=torch.bfloat16, enabled=settings.bf16)
     bar = tqdm(
-        total=settings.steps, initial=start_step, desc="train", disable=not process.main,
+        total=settings.steps,
+        initial=start_step,
+        desc="train",
+        disable=not process.main,
         dynamic_ncols=True,
     )
     window: dict[str, list[float]] = {}
@@ -367,8 +380,12 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
                     "samples_per_s": window_samples / max(window_time, 1e-9),
                     "elapsed_s": elapsed_before + time.perf_counter() - started,
                 }
-                row.update({f"train_{k if k != 'total' else 'loss'}": float(np.mean(v))
-                            for k, v in window.items()})
+                row.update(
+                    {
+                        f"train_{k if k != 'total' else 'loss'}": float(np.mean(v))
+                        for k, v in window.items()
+                    }
+                )
                 figures = evaluate(ema.model, eval_batches, tokens, process.device, settings.seed)
                 row.update({f"eval_{k}": v for k, v in figures.items()})
                 metrics.append(row)

@@ -30,7 +30,7 @@ objects:
     region: {center: [0.46, 0.26], half_extent: [0.04, 0.03], yaw: [-0.3, 0.3]}
   plate:
     shape: plate
-    size: [0.12, 0.004, 0.030, 0.008]  # radius, base half-height, rim height, rim thickness
+    size: [0.12, 0.004, 0.040, 0.008]  # radius, base half-height, rim height, rim thickness
     mass: 0.40
     rgba: [0.95, 0.95, 0.95, 1.0]
     region: {center: [0.43, 0.0], half_extent: [0.02, 0.02], yaw: [0.0, 0.0]}

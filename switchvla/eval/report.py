@@ -9,10 +9,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from switchvla.io_utils import atomic_path  # noqa: E402
-from switchvla.tasks.monitor import FailureCause  # noqa: E402
+from switchvla.io_utils import atomic_path
+from switchvla.tasks.monitor import FailureCause
 
 CASES = ("none", "early", "mid", "late")
 CASE_TITLES = {

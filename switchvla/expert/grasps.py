@@ -40,18 +40,20 @@ def closing_yaw(obj: ObjectConfig, object_yaw: float, preferred: float) -> float
     return float(min(candidates, key=lambda c: abs(np.angle(np.exp(1j * (c - preferred))))))
 
 
-#: Lowest TCP height above the table for a top grasp: the fingertips end about 1 cm below the
-#: TCP and the controller keeps their (padded) capsules clear of the table.
-MIN_GRASP_HEIGHT = 0.028
+#: Lowest TCP height above the table for a top grasp. The fingertips end 1 cm below the TCP,
+#: but their (padded, fitted) capsules reach 2.24 cm below it, and the IK keeps them 1 cm
+#: (minimum distance plus margin) clear of the table.
+MIN_GRASP_HEIGHT = 0.034
 
 
 def grasp_height(obj: ObjectConfig) -> float:
     """TCP height above the object's origin for a top grasp: the pads at the object's middle,
     but never so low that the fingertips come near the table."""
+    nominal = 0.0
     if obj.shape == "plate":
         _, base_half, rim_height, _ = obj.size
-        return base_half + 0.55 * rim_height
-    return max(0.0, MIN_GRASP_HEIGHT - obj.half_height)
+        nominal = base_half + 0.55 * rim_height
+    return max(nominal, MIN_GRASP_HEIGHT - obj.half_height)
 
 
 def plate_rim_point(plate: ObjectConfig, plate_xy: np.ndarray, toward: np.ndarray) -> np.ndarray:

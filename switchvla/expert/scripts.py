@@ -22,7 +22,7 @@ from switchvla.expert.grasps import (
     top_down,
     yaw_of,
 )
-from switchvla.expert.motion import ArmSolver, MotionBuilder, MotionTiming
+from switchvla.expert.motion import ArmSolver, MotionBuilder, MotionTiming, UnreachableError
 from switchvla.sim.observation import Observation
 from switchvla.sim.scene_config import SceneConfig
 from switchvla.tasks.spec import TaskSpec
@@ -78,12 +78,28 @@ class TaskScripts:
         return plan[task.kind](task, obs, start, variation)
 
     def _pick_place(self, task, obs, start, v: Variation) -> np.ndarray:
+        """Top grasp, carry, place. The hand yaw nearest the current one is tried first; the
+        other equivalent grasps (yaw + pi, and +-pi/2 for round objects) when the IK cannot
+        follow it (a wrist bent towards its own fingers, a joint at its limit)."""
         arm = self.robot.arm_index(task.arm)
+        obj = self.scene.object(task.target)
+        yaw = closing_yaw(
+            obj, yaw_of(obs.object_poses[task.target][3:]), self._preferred_yaw(start, arm)
+        )
+        turns = (0.0, np.pi) if obj.shape == "box" else (0.0, np.pi, 0.5 * np.pi, -0.5 * np.pi)
+        for k, turn in enumerate(turns):
+            try:
+                return self._pick_place_with(task, obs, start, v, arm, yaw + turn)
+            except UnreachableError:
+                if k == len(turns) - 1:
+                    raise
+        raise AssertionError("unreachable")
+
+    def _pick_place_with(self, task, obs, start, v: Variation, arm: int, yaw: float) -> np.ndarray:
         obj = self.scene.object(task.target)
         plate = self.scene.object(task.destination)
         object_pose = obs.object_poses[task.target]
         plate_pose = obs.object_poses[task.destination]
-        yaw = closing_yaw(obj, yaw_of(object_pose[3:]), self._preferred_yaw(start, arm))
         rotation = top_down(yaw)
         grasp = object_pose[:3] + [0.0, 0.0, grasp_height(obj)]
         spot, place_yaw = self._place_spot(task, obs, yaw)

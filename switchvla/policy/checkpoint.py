@@ -102,7 +102,9 @@ def read_checkpoint(path: str | Path) -> PolicyCheckpoint:
     try:
         payload = torch.load(file, map_location="cpu", weights_only=True)
     except Exception as error:  # truncated zip, wrong file type, unpickling refused
-        raise CheckpointError(file, f"unreadable or corrupt ({type(error).__name__}: {error})")
+        raise CheckpointError(
+            file, f"unreadable or corrupt ({type(error).__name__}: {error})"
+        ) from None
     if not isinstance(payload, dict):
         raise CheckpointError(file, f"holds a {type(payload).__name__}, not a checkpoint dict")
     missing = [k for k in REQUIRED if k not in payload]
@@ -139,7 +141,9 @@ def read_checkpoint(path: str | Path) -> PolicyCheckpoint:
     )
 
 
-def load_weights(model: torch.nn.Module, weights: dict[str, torch.Tensor], file: str | Path) -> None:
+def load_weights(
+    model: torch.nn.Module, weights: dict[str, torch.Tensor], file: str | Path
+) -> None:
     """Load `weights` into `model`, or say exactly which names and shapes do not match."""
     own = model.state_dict()
     missing = sorted(set(own) - set(weights))

@@ -33,7 +33,10 @@ class TaskTable:
     instructions: list[str]
 
     def to_list(self) -> list[dict[str, str]]:
-        return [{"name": n, "instruction": i} for n, i in zip(self.names, self.instructions)]
+        return [
+            {"name": n, "instruction": i}
+            for n, i in zip(self.names, self.instructions, strict=True)
+        ]
 
     @staticmethod
     def from_list(raw: list[dict[str, str]]) -> TaskTable:
@@ -225,8 +228,7 @@ class TrainingData:
         frames = self.frames_of(self.eval_episodes)
         picks = rng.choice(frames, size=min(n_samples, len(frames)), replace=False)
         return [
-            self.batch_at(rng, picks[i : i + batch_size])
-            for i in range(0, len(picks), batch_size)
+            self.batch_at(rng, picks[i : i + batch_size]) for i in range(0, len(picks), batch_size)
         ]
 
 
@@ -248,4 +250,3 @@ def to_model(
         behavior=torch.from_numpy(batch.behavior),
     )
     return inputs.to(device), targets.to(device)
-

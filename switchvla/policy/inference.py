@@ -238,7 +238,9 @@ class SwitchVLAPolicy:
                     f"observation lacks cameras {missing} (has {sorted(observation.images)}); "
                     "the policy needs sim.render and these cameras in sim.cameras"
                 )
-            frames = [resize_frames(observation.images[c], config.image_size) for c in config.cameras]
+            frames = [
+                resize_frames(observation.images[c], config.image_size) for c in config.cameras
+            ]
             images = torch.from_numpy(np.stack(frames)[None])
         else:
             vector = np.concatenate([observation.object_poses[n] for n in config.object_names])

@@ -14,9 +14,16 @@ from switchvla.io_utils import atomic_path
 
 PLOTS = (
     ("loss", ["train_loss", "train_action", "eval_flow_loss"], True),
-    ("held-out action error (normalised MSE)", ["eval_action_mse", "eval_action_mse_forward",
-                                                  "eval_action_mse_rollback",
-                                                  "eval_action_mse_advance"], True),
+    (
+        "held-out action error (normalised MSE)",
+        [
+            "eval_action_mse",
+            "eval_action_mse_forward",
+            "eval_action_mse_rollback",
+            "eval_action_mse_advance",
+        ],
+        True,
+    ),
     ("held-out accuracy", ["eval_contact_acc", "eval_behavior_acc"], False),
     ("training throughput (samples/s)", ["samples_per_s"], False),
 )
@@ -61,9 +68,7 @@ class MetricsLog:
         figure, axes = plt.subplots(1, len(PLOTS), figsize=(5 * len(PLOTS), 3.6))
         for axis, (title, keys, log_scale) in zip(axes, PLOTS, strict=True):
             for key in keys:
-                points = [
-                    (r["step"], r[key]) for r in self.rows if isinstance(r.get(key), float)
-                ]
+                points = [(r["step"], r[key]) for r in self.rows if isinstance(r.get(key), float)]
                 if points:
                     axis.plot(*zip(*points, strict=True), marker=".", label=key)
             axis.set_title(title, fontsize=10)

@@ -136,7 +136,9 @@ class SwitchVLAModel(nn.Module):
         self.register_buffer(
             "image_mean", torch.tensor(IMAGE_MEAN).view(1, 3, 1, 1), persistent=False
         )
-        self.register_buffer("image_std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer(
+            "image_std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False
+        )
         prefix = config.compressed_condition_tokens + 1
         mask = torch.ones(config.decoder_length, config.decoder_length, dtype=torch.bool)
         mask[:prefix, prefix:] = False  # condition/proprio tokens never see the noisy actions
