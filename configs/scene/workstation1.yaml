@@ -32,7 +32,7 @@ sliding_doors:
 objects:
   lemon:
     shape: ellipsoid
-    size: [0.030, 0.027, 0.023]        # semi-axes; the short one vertical so it rests stably
+    size: [0.034, 0.030, 0.028]        # semi-axes; the short one vertical so it rests stably
     mass: 0.10
     rgba: [0.95, 0.85, 0.15, 1.0]
     region: {center: [0.48, -0.28], half_extent: [0.04, 0.04], yaw: [-3.14159, 3.14159]}
