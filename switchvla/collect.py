@@ -21,6 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from switchvla.config import group_choices, load_config
+from switchvla.parallel import exit_with_parent
 
 log = logging.getLogger("switchvla.collect")
 
@@ -28,6 +29,7 @@ _WORKER: dict = {}
 
 
 def _init_worker(overrides: list[str]) -> None:
+    exit_with_parent()
     from switchvla.expert.solver import PlacoArmSolver
     from switchvla.sim.env import WorkstationEnv
 

@@ -21,6 +21,7 @@ from tqdm import tqdm
 from switchvla.config import AppConfig, load_config
 from switchvla.eval.scenario import Scenario
 from switchvla.io_utils import write_json
+from switchvla.parallel import exit_with_parent
 
 _WORKER: dict = {}
 
@@ -47,6 +48,7 @@ def trial_path(out: Path, scenario: Scenario, index: int) -> Path:
 
 
 def _init(overrides: list[str], policy_spec: str) -> None:
+    exit_with_parent()
     from switchvla.sim.env import WorkstationEnv
 
     config = load_config(overrides)
