@@ -2,7 +2,7 @@
 to each other), per `check_chunk` of 100 steps, per minimum-jerk path and per IK solve, with
 every available QP solver. Offline: the scene's table and fixtures, no MuJoCo.
 
-Filter scenarios (both start with the hands 5.6 cm apart): "near", a random walk of both arms
+Filter scenarios (both start with the hands 3.8 cm apart): "near", a random walk of both arms
 with every third target aimed into the other arm (`filter_step_ms_*`, the headline figures);
 "push", every target aimed into the other arm, so the QP runs at nearly every step. Each
 solver is also timed on the very QPs the default solver met, and compared with its answers.
@@ -21,8 +21,8 @@ import numpy as np
 
 from switchvla.bench.timing import summary, time_calls
 
-#: Joint 1 of the left (right) arm turned by -(+) this: hands 5.6 cm apart, rows active.
-NEAR_TURN = 0.5
+#: Joint 1 of the left (right) arm turned by -(+) this: hands 3.8 cm apart (capsule distance), rows active.
+NEAR_TURN = 0.4
 
 
 def _near_command(robot) -> np.ndarray:
