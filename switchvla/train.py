@@ -32,6 +32,7 @@ from control.safety_filter_config import SafetyFilterConfig
 from control.trajectory import PathLimits
 from robots.description import RobotConfig
 from switchvla.config import compose_config
+from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.io_utils import atomic_path
 from switchvla.policy.checkpoint import (
     CHECKPOINT_DIR,
@@ -240,8 +241,6 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     policy_raw = raw["policy"]
     inference = InferenceSettings.from_dict(policy_raw.get("inference"))
     # The model config needs the dataset's object names (state observation) before the data.
-    from switchvla.data.lerobot_reader import DatasetReader
-
     object_names = list(DatasetReader(raw["dataset"]).spec.object_names)
     config = model_config_from(policy_raw, object_names)
     limits = path_limits(raw)

@@ -1,4 +1,4 @@
-"""`python -m switchvla.bench {sim,control,safety} [--json]`: measured speed and safety figures."""
+"""`python -m switchvla.bench {sim,control,safety,policy} [--json]`: measured speed and safety figures."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ SUITES = {
     "sim": "physics, rendering and the 15 Hz loop's real-time factor",
     "control": "safety filter, chunk check, minimum-jerk path and IK timings per QP solver",
     "safety": "adversarial chunks through the filter in MuJoCo: violations and collisions",
+    "policy": "policy step latency (CPU and Florence-2-base sizes), training throughput, loop rate",
 }
 
 

@@ -120,7 +120,7 @@ class TrainingData:
             command_sequence(self.arrays.state[a:b], self.arrays.action[a:b])
             for a, b in self.bounds
         ]
-        train_frames = self.frames_of(self.train_episodes)
+        train_frames = self.train_frames = self.frames_of(self.train_episodes)
         self.stats = {
             "state": NormStats.fit(self.arrays.state[train_frames]),
             "action": NormStats.fit(self.arrays.action[train_frames]),
@@ -181,7 +181,7 @@ class TrainingData:
     ) -> Batch:
         """`batch_size` frames drawn uniformly from `episodes` (default: training), each
         turned into a forward/rollback/advance sample."""
-        frames = self.frames_of(self.train_episodes if episodes is None else episodes)
+        frames = self.train_frames if episodes is None else self.frames_of(episodes)
         if len(frames) == 0:
             raise ValueError("no frames to sample from (empty split)")
         return self.batch_at(rng, rng.choice(frames, size=batch_size))

@@ -96,6 +96,12 @@ class Encoded:
     mask: torch.Tensor  # (B, L) bool
     condition: torch.Tensor  # (B, 5, d) compressed condition tokens
 
+    @property
+    def cross_mask(self) -> torch.Tensor:
+        """(B, 1, 1, L) bool: the 4-D form transformers passes through as-is (no rebuilding of
+        the padding mask at each of the expert's Euler steps)."""
+        return self.mask[:, None, None, :]
+
 
 def two_layer_mlp(d_in: int, hidden: int, d_out: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(d_in, hidden), nn.SiLU(), nn.Linear(hidden, d_out))
@@ -224,7 +230,7 @@ class SwitchVLAModel(nn.Module):
             inputs_embeds=sequence,
             attention_mask=self.decoder_mask,
             encoder_hidden_states=encoded.hidden,
-            encoder_attention_mask=encoded.mask.long(),
+            encoder_attention_mask=encoded.cross_mask,
         ).last_hidden_state
         prefix = self.config.compressed_condition_tokens
         velocity = self.action_head(hidden[:, prefix + 1 :])

@@ -39,7 +39,13 @@ def make_checkpoint(config, app_config) -> tuple[PolicyCheckpoint, SwitchVLAMode
     tasks = TaskTable([t[0] for t in TASKS], [t[1] for t in TASKS])
     home = {t[0]: app_config.robot.home_command.tolist() for t in TASKS}
     checkpoint = PolicyCheckpoint(
-        config, model.state_dict(), stats, tasks, home, scene="workstation1", step=7,
+        config,
+        model.state_dict(),
+        stats,
+        tasks,
+        home,
+        scene="workstation1",
+        step=7,
         inference={"replan_every": 2},
     )
     return checkpoint, model
@@ -50,7 +56,9 @@ def observation(app_config, seed: int = 0) -> Observation:
     return Observation(
         step=0,
         time_s=0.0,
-        images={c: rng.integers(0, 256, (128, 128, 3), dtype=np.uint8) for c in app_config.sim.cameras},
+        images={
+            c: rng.integers(0, 256, (128, 128, 3), dtype=np.uint8) for c in app_config.sim.cameras
+        },
         joint_positions=app_config.robot.home_command.copy(),
         object_poses={},
         articulations={},
@@ -92,7 +100,7 @@ def test_corrupt_file_names_the_file(tmp_path, tiny_config, app_config):
     with pytest.raises(CheckpointError, match=r"policy\.pt: unreadable or corrupt"):
         load_policy(path, app_config)
     (tmp_path / "other.pt").write_text("not a checkpoint")
-    with pytest.raises(CheckpointError, match="other.pt"):
+    with pytest.raises(CheckpointError, match=r"other\.pt"):
         read_checkpoint(tmp_path / "other.pt")
     torch.save({"weights": {}}, tmp_path / "dict.pt")
     with pytest.raises(CheckpointError, match=r"dict\.pt: not a SwitchVLA checkpoint: lacks"):
@@ -101,7 +109,9 @@ def test_corrupt_file_names_the_file(tmp_path, tiny_config, app_config):
         read_checkpoint(tmp_path / "missing")
 
 
-def test_weights_of_another_config_name_the_mismatched_parameters(tmp_path, tiny_config, app_config):
+def test_weights_of_another_config_name_the_mismatched_parameters(
+    tmp_path, tiny_config, app_config
+):
     checkpoint, _ = make_checkpoint(tiny_config, app_config)
     checkpoint.model_config = tiny_config.with_overrides(use_contact=False, use_behavior=False)
     path = tmp_path / "policy.pt"
@@ -119,5 +129,5 @@ def test_checkpoint_of_another_scene_or_task_list(tmp_path, tiny_config, app_con
     checkpoint.scene = "workstation2"
     checkpoint.tasks = TaskTable(["lemon_to_plate"], ["pick up lemon place on plate"])
     save_checkpoint(tmp_path / "policy.pt", checkpoint, with_training=False)
-    with pytest.raises(CheckpointError, match="scene 'workstation2'.*tasks"):
+    with pytest.raises(CheckpointError, match=r"scene 'workstation2'.*tasks"):
         load_policy(tmp_path / "policy.pt", app_config)

@@ -41,7 +41,10 @@ class Script:
 @pytest.fixture
 def make_policy(tiny_config):
     model = SwitchVLAModel(tiny_config)
-    stats = {"state": NormStats(np.zeros(16), np.ones(16)), "action": NormStats(np.zeros(16), np.ones(16))}
+    stats = {
+        "state": NormStats(np.zeros(16), np.ones(16)),
+        "action": NormStats(np.zeros(16), np.ones(16)),
+    }
     tasks = TaskTable([t[0] for t in TASKS], [t[1] for t in TASKS])
 
     def make(**settings) -> SwitchVLAPolicy:

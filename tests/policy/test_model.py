@@ -102,7 +102,7 @@ def test_condition_changes_the_prediction(tiny_config, encoder):
 
 
 def test_bad_config_names_the_field():
-    with pytest.raises(ValueError, match="observation.*valid"):
+    with pytest.raises(ValueError, match=r"observation.*valid"):
         make_config("tiny", observation="depth")
     with pytest.raises(ValueError, match="unknown model preset"):
         make_config("huge")

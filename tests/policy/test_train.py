@@ -42,14 +42,22 @@ def test_overrides_add_the_policy_and_train_groups():
         "+policy=switchvla",
         "+train=default",
     ]
-    assert prepare_overrides(["policy=vla_base", "train=cpu"]) == ["+policy=vla_base", "+train=cpu"]
+    assert prepare_overrides(["policy=vla_base", "train=cpu", "policy=switchvla"]) == [
+        "+policy=switchvla",
+        "+train=cpu",
+    ]
 
 
 def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path):
     resumed, straight = tmp_path / "resumed", tmp_path / "straight"
     main(command(dataset_dir, resumed, 4))
-    for name in ("config.yaml", "metrics.csv", "metrics.png", "checkpoints/last.pt",
-                 "checkpoints/policy.pt"):
+    for name in (
+        "config.yaml",
+        "metrics.csv",
+        "metrics.png",
+        "checkpoints/last.pt",
+        "checkpoints/policy.pt",
+    ):
         assert (resumed / name).is_file(), name
     assert read_checkpoint(resumed / "checkpoints" / "last.pt").step == 4
     main(command(dataset_dir, resumed, 6))  # the rerun continues at step 4
@@ -73,12 +81,33 @@ def test_table5_variants_train(dataset_dir, tmp_path, policy):
     assert checkpoint.model_config.use_contact is (policy == "vla_base_contact")
 
 
+def test_state_observation_trains_on_object_poses(dataset_dir, tmp_path):
+    main(command(dataset_dir, tmp_path / "state", 2, "policy.observation=state"))
+    checkpoint = read_checkpoint(tmp_path / "state")
+    assert checkpoint.model_config.object_names == ["lemon", "plate"]
+    assert checkpoint.stats["object_poses"].mean.shape == (14,)
+    assert not (tmp_path / "state" / "cache").exists()  # no frames decoded
+
+
 def test_two_process_ddp(dataset_dir, tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
     result = subprocess.run(
-        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
-         "-m", "switchvla.train", *command(dataset_dir, tmp_path / "ddp", 3)],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=240,
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--standalone",
+            "--nproc_per_node",
+            "2",
+            "-m",
+            "switchvla.train",
+            *command(dataset_dir, tmp_path / "ddp", 3),
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=240,
     )
     assert result.returncode == 0, result.stderr[-3000:]
     assert "global batch 8" in result.stderr
