@@ -15,7 +15,6 @@ import numpy as np
 
 from robots.description import RobotConfig
 
-
 #: Per-solver options that make answers accurate enough for a safety filter. OSQP's defaults
 #: stop at a 4.5e-3 error in our tests; these give 1e-6 (polishing recovers the active set).
 DEFAULT_SOLVER_OPTIONS: dict[str, dict[str, Any]] = {

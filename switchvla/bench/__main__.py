@@ -1,4 +1,4 @@
-"""`python -m switchvla.bench {sim,control,safety,policy} [--json]`: measured speed and safety figures."""
+"""`python -m switchvla.bench SUITE [--json]`: measured speed and safety figures."""
 
 from __future__ import annotations
 

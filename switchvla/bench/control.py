@@ -21,7 +21,7 @@ import numpy as np
 
 from switchvla.bench.timing import summary, time_calls
 
-#: Joint 1 of the left (right) arm turned by -(+) this: hands 3.8 cm apart (capsule distance), rows active.
+#: Joint 1 of the left (right) arm turned by -(+) this: hands 3.8 cm apart, rows active.
 NEAR_TURN = 0.4
 
 
