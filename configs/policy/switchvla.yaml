@@ -25,5 +25,6 @@ inference:
   settle_on_advance: true    # ... and at once when advance is predicted (paper)
   contact_threshold: 0.5
   on_new_instruction: drop   # drop | keep the chunks queued under the old instruction
-  torch_threads: 0           # >0: torch.set_num_threads when the policy is built
+  torch_threads: 1           # torch threads when the policy is built (0: leave); 1 measured best
+                             # beside the renderer on 2 cores (p99 90 ms vs 1.6 s with 2)
   seed: 0
