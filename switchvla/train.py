@@ -193,18 +193,39 @@ def learning_rate(settings: TrainSettings, step: int) -> float:
     return settings.lr * min(1.0, (step + 1) / settings.warmup_steps)
 
 
-def write_resolved_config(run_dir: Path, raw: dict[str, Any]) -> None:
+#: What must not change between a run and its resumption (the training budget may).
+RESUME_KEYS = ("dataset", "policy", "scene")
+
+
+def write_resolved_config(run_dir: Path, raw: dict[str, Any], resuming: bool) -> None:
+    """Write `config.yaml`; refuse to resume a run with another dataset, policy or scene."""
     path = run_dir / "config.yaml"
     text = OmegaConf.to_yaml(OmegaConf.create(raw))
     if path.is_file() and path.read_text() != text:
+        old = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+        changed = [
+            k
+            for k in RESUME_KEYS
+            if _without_inference(old.get(k)) != _without_inference(raw.get(k))
+        ]
+        if resuming and changed:
+            raise SystemExit(
+                f"{run_dir} holds a run with other {changed} than this command; "
+                "pass another train.run_dir= (or delete the folder) to start a new run"
+            )
         log.warning(
-            "%s differs from this command's config; keeping the old one as %s",
-            path,
-            path.with_suffix(".previous.yaml"),
+            "%s differs from this command's config; the old one is config.previous.yaml", path
         )
         os.replace(path, path.with_suffix(".previous.yaml"))
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+
+
+def _without_inference(value: Any) -> Any:
+    """Run-time settings may change on resume: they do not affect the weights."""
+    if isinstance(value, dict) and "inference" in value:
+        return {k: v for k, v in value.items() if k != "inference"}
+    return value
 
 
 def path_limits(raw: dict[str, Any]) -> PathLimits:
@@ -235,15 +256,16 @@ def main(argv: list[str] | None = None) -> int:
 def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> None:
     run_dir = Path(settings.run_dir) if settings.run_dir else default_run_dir(raw)
     checkpoints = run_dir / CHECKPOINT_DIR
-    if process.main:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        write_resolved_config(run_dir, raw)
     policy_raw = raw["policy"]
     inference = InferenceSettings.from_dict(policy_raw.get("inference"))
-    # The model config needs the dataset's object names (state observation) before the data.
+    # Everything that can fail on bad input fails before the run folder is touched. The model
+    # config needs the dataset's object names (state observation) before the data is loaded.
     object_names = list(DatasetReader(raw["dataset"]).spec.object_names)
     config = model_config_from(policy_raw, object_names)
     limits = path_limits(raw)
+    if process.main:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        write_resolved_config(run_dir, raw, resuming=(checkpoints / RESUME_FILE).is_file())
 
     def load_data(build: bool) -> TrainingData:
         return TrainingData(

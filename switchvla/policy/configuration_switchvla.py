@@ -236,11 +236,12 @@ def florence2_base() -> SwitchVLAConfig:
 
 
 def cpu() -> SwitchVLAConfig:
-    """Small enough to train on 2 CPU cores and to sample a chunk in well under 100 ms.
+    """Small enough to train on 2 CPU cores; a 10-step chunk costs ~90 ms on one of them.
 
-    Measured on this 2-core machine (1 thread, another job on the other core): a 10-step chunk
-    costs ~90 ms, half of it the 10 expert passes; training runs ~25 samples/s. 64x64 images
-    through 3 DaViT stages give 4x4 + 1 = 17 tokens per camera (92 encoder tokens in all).
+    Measured on the 2-core AMD EPYC (AVX2) dev machine, idle: a chunk (vision + encoder +
+    10 expert passes, the passes are ~3/4 of it) takes 89 ms on 1 thread; training runs 42
+    samples/s on 2 threads (25 on 1). 64x64 images through 3 DaViT stages give 4x4 + 1 = 17
+    tokens per camera (92 encoder tokens in all).
     """
     d_model = 128
     return SwitchVLAConfig(
