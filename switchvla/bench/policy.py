@@ -12,13 +12,12 @@ thread competing with another process makes small matmuls up to 100x slower).
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
 import torch
 
-from switchvla.bench.timing import summary, time_calls
+from switchvla.bench.timing import print_result, summary, time_calls
 
 INSTRUCTION = "pick up lemon place on plate"
 
@@ -173,9 +172,5 @@ def main(argv: list[str] | None = None) -> int:
     result["train_batch_size"] = args.train_batch
     result["image_ms"] = summary(time_calls(env.render, 20)) if env.sim.render else None
     env.close()
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        for key, value in result.items():
-            print(f"{key:>22}: {value}")
+    print_result(result, args.json)
     return 0

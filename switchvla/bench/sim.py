@@ -4,12 +4,11 @@ of the 15 Hz loop (physics plus all configured cameras)."""
 from __future__ import annotations
 
 import argparse
-import json
 
 import mujoco
 import numpy as np
 
-from switchvla.bench.timing import summary, time_calls
+from switchvla.bench.timing import print_result, summary, time_calls
 
 
 def _sway(env, step: int) -> np.ndarray:
@@ -57,9 +56,5 @@ def main(argv: list[str] | None = None) -> int:
         "control_step": summary(step_ms),
     }
     env.close()
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        for key, value in result.items():
-            print(f"{key:>24}: {value}")
+    print_result(result, args.json)
     return 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 
@@ -26,3 +27,13 @@ def summary(samples_ms: np.ndarray) -> dict[str, float]:
         "p99_ms": float(np.percentile(samples_ms, 99)),
         "n": int(samples_ms.size),
     }
+
+
+def print_result(result: dict, as_json: bool) -> None:
+    """A suite's figures: JSON with --json, else one aligned line per key."""
+    if as_json:
+        print(json.dumps(result, indent=2))
+        return
+    width = max((len(key) for key in result), default=0)
+    for key, value in result.items():
+        print(f"{key:>{width}}: {value}")
