@@ -24,18 +24,41 @@ def test_doctor_reports_backend_scenes_and_fk_agreement():
     assert report["fk_max_error_m"] <= 1e-3 and report["fk_max_error_rad"] <= 1e-2
 
 
-def test_run_writes_a_video_of_three_cameras_and_a_summary(tmp_path: Path):
+def test_run_scripted_writes_an_annotated_video_and_a_summary(tmp_path: Path):
+    scenario = tmp_path / "one.yaml"
+    scenario.write_text("name: one\ntasks: [red_gum_to_plate]\nswitches: []\nseed: 2\n")
+    out = tmp_path / "out"
     result = run(
-        "switchvla.run", "--scene", "workstation2", "--seconds", "1", "--out", str(tmp_path)
+        "switchvla.run",
+        "--scene",
+        "workstation2",
+        "--policy",
+        "scripted",
+        "--scenario",
+        str(scenario),
+        "--changes-only",
+        "--video-scale",
+        "1",
+        "--out",
+        str(out),
     )
     assert result.returncode == 0, result.stderr
-    assert str(tmp_path) in result.stdout
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["steps"] == 15 and summary["robot_contacts"] == 0
-    reader = imageio.get_reader(str(tmp_path / "cameras.mp4"), format="FFMPEG")
+    assert str(out) in result.stdout
+    assert "forward" in result.stdout  # per-step decisions are printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["success"] is True and summary["stages"][0]["task"] == "red_gum_to_plate"
+    assert summary["unsafe_commands_executed"] == 0 and summary["collisions"] == 0
+    assert len(summary["behaviors"]) == summary["steps"] > 0
+    reader = imageio.get_reader(str(out / "demo.mp4"), format="FFMPEG")
     frames = [frame for frame in reader]
-    assert len(frames) == 16
-    assert frames[0].shape == (128, 3 * 128, 3)
+    assert len(frames) == summary["steps"]
+    assert frames[0].shape[1] == 3 * 128 and frames[0].shape[0] > 128  # cameras + banner
+
+
+def test_run_names_a_missing_checkpoint(tmp_path: Path):
+    result = run("switchvla.run", "--scene", "workstation1", "--policy", str(tmp_path / "none"))
+    assert result.returncode != 0
+    assert "no such checkpoint" in result.stderr
 
 
 def test_run_rejects_an_unknown_scene():

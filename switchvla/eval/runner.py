@@ -3,6 +3,7 @@ the judge watches and sends each new instruction when its trigger fires."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -10,7 +11,7 @@ import numpy as np
 from switchvla.config import AppConfig
 from switchvla.eval.judge import ScenarioJudge, TrialResult
 from switchvla.eval.scenario import Scenario
-from switchvla.policy.interface import Policy
+from switchvla.policy.interface import Policy, PolicyOutput
 from switchvla.sim.env import WorkstationEnv
 
 
@@ -54,7 +55,9 @@ def run_trial(
     config: AppConfig,
     seed: int,
     record_frames: bool = False,
+    on_step: Callable[[StepLog, PolicyOutput], None] | None = None,
 ) -> Trial:
+    """One trial; `on_step` sees every step's log entry and the policy's output as it happens."""
     obs = env.reset(seed, object_xy_yaw=scenario.object_poses or None)
     policy.reset()
     judge = ScenarioJudge(
@@ -75,17 +78,18 @@ def run_trial(
             trial.unsafe_commands_executed += 1
         trial.collisions += len(env.robot_contacts())
         report = env.last_filter_report
-        trial.log.append(
-            StepLog(
-                step=judge.step,
-                instruction=instruction,
-                behavior=int(out.behavior),
-                contact_probability=float(out.contact_probability),
-                filter_active=list(getattr(report, "active", []) or []),
-                filter_moved=float(getattr(report, "moved", 0.0) or 0.0),
-                policy_ms=float(out.timing_ms.get("step", 0.0)),
-            )
+        entry = StepLog(
+            step=judge.step,
+            instruction=instruction,
+            behavior=int(out.behavior),
+            contact_probability=float(out.contact_probability),
+            filter_active=list(getattr(report, "active", []) or []),
+            filter_moved=float(getattr(report, "moved", 0.0) or 0.0),
+            policy_ms=float(out.timing_ms.get("step", 0.0)),
         )
+        trial.log.append(entry)
+        if on_step is not None:
+            on_step(entry, out)
         if record_frames and obs.images:
             trial.frames.append(np.concatenate([obs.images[c] for c in env.camera_names], axis=1))
         judge.update(obs)

@@ -33,6 +33,7 @@ class ExpertPolicy:
     ) -> None:
         self.robot, self.scene, self.tasks, self.solver = robot, scene, tasks, solver
         self.seed, self.aliases = seed, dict(aliases or {})
+        self.targets = {task.target for task in self.tasks}
         self.reset()
 
     def reset(self) -> None:
@@ -57,8 +58,11 @@ class ExpertPolicy:
                 self.expert.hold()
             self.instruction = instruction
         action = self.expert.act(observation)
-        task = self.expert.task
-        touching = task.target in observation.gripper_contacts.get(task.arm, frozenset())
+        # Contact of any gripper with any task's object: while it puts back what the previous
+        # task had picked, the expert is in contact although not with the new task's target.
+        touching = any(
+            self.targets & set(contacts) for contacts in observation.gripper_contacts.values()
+        )
         behavior = self.expert.behavior
         return PolicyOutput(
             action=action,

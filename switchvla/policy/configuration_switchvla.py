@@ -236,19 +236,21 @@ def florence2_base() -> SwitchVLAConfig:
 
 
 def cpu() -> SwitchVLAConfig:
-    """Small enough to train on 2 CPU cores; a 10-step chunk costs ~90 ms on one of them.
+    """Small enough to train on 2 CPU cores and to predict a chunk in ~50 ms on one of them.
 
-    Measured on the 2-core AMD EPYC (AVX2) dev machine, idle: a chunk (vision + encoder +
-    10 expert passes, the passes are ~3/4 of it) takes 89 ms on 1 thread; training runs 42
-    samples/s on 2 threads (25 on 1). 64x64 images through 3 DaViT stages give 4x4 + 1 = 17
-    tokens per camera (92 encoder tokens in all).
+    Measured on the 2-core AMD EPYC (AVX2) dev machine, idle, 1 thread: one core peaks at
+    ~40 GFLOP/s, so the cost is FLOPs. A chunk is the DaViT tower (3 cameras, ~13 ms), the
+    encoder (~4 ms) and 10 expert passes over the K action tokens with the prefix and the
+    cross-attention cached (~3.5 ms each). Feed-forward layers are 2 x d_model wide (the
+    4 x of BART cost 5 ms more per chunk). 64x64 images through 3 DaViT stages give
+    4x4 + 1 = 17 tokens per camera (92 encoder tokens in all).
     """
     d_model = 128
     return SwitchVLAConfig(
         preset="cpu",
         image_size=64,
         vision=_vision(3, [32, 64, 128], [1, 2, 4], 8, d_model),
-        text=_text(d_model, 2, 4, 4 * d_model, 8, 256),
+        text=_text(d_model, 2, 4, 2 * d_model, 8, 256),
         language="minilm",
         chunk_size=50,
     )

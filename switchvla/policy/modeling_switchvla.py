@@ -35,6 +35,7 @@ from switchvla.policy.configuration_switchvla import (
     MINILM_DIM,
     SwitchVLAConfig,
 )
+from switchvla.policy.expert_cache import CachedExpert
 from switchvla.policy.florence2 import build_parts
 from switchvla.policy.flow_matching import (
     euler_sample,
@@ -212,32 +213,39 @@ class SwitchVLAModel(nn.Module):
         return Encoded(hidden, mask, condition)
 
     # --- the conditional execution expert -----------------------------------------------------
+    def prefix_embeddings(self, encoded: Encoded, state: torch.Tensor) -> torch.Tensor:
+        """(B, 6, d): the 5 condition tokens and the proprio token."""
+        proprio = self.state_embed(state.to(encoded.hidden.dtype)).unsqueeze(1)
+        return torch.cat([encoded.condition, proprio.to(encoded.condition.dtype)], dim=1)
+
+    def action_embeddings(self, noisy: torch.Tensor, time: torch.Tensor) -> torch.Tensor:
+        """(B, K, d): each noisy action fused with the flow time (pi0's action-time MLP)."""
+        time_features = sinusoidal_embedding(time, self.config.d_model).to(noisy.dtype)
+        time_features = time_features[:, None, :].expand(-1, noisy.shape[1], -1)
+        actions = self.action_embed(noisy)
+        return self.action_time_mlp(torch.cat([actions, time_features.to(actions.dtype)], -1))
+
+    def condition_outputs(self, prefix_hidden: torch.Tensor) -> torch.Tensor | None:
+        if self.condition_head is None:
+            return None
+        prefix = self.config.compressed_condition_tokens
+        return self.condition_head(prefix_hidden[:, :prefix].flatten(1))
+
     def decode(
         self, encoded: Encoded, state: torch.Tensor, noisy: torch.Tensor, time: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Velocity (B, K, A) of the noisy chunk at flow time t, and condition-head outputs."""
-        d = self.config.d_model
-        proprio = self.state_embed(state.to(encoded.hidden.dtype)).unsqueeze(1)
-        time_features = sinusoidal_embedding(time, d).to(noisy.dtype)
-        time_features = time_features[:, None, :].expand(-1, noisy.shape[1], -1)
-        actions = self.action_embed(noisy)
-        actions = self.action_time_mlp(torch.cat([actions, time_features.to(actions.dtype)], -1))
-        sequence = torch.cat(
-            [encoded.condition, proprio.to(actions.dtype), actions.to(encoded.condition.dtype)],
-            dim=1,
-        )
+        prefix = self.prefix_embeddings(encoded, state)
+        actions = self.action_embeddings(noisy, time)
+        sequence = torch.cat([prefix, actions.to(prefix.dtype)], dim=1)
         hidden = self.language_model.decoder(
             inputs_embeds=sequence,
             attention_mask=self.decoder_mask,
             encoder_hidden_states=encoded.hidden,
             encoder_attention_mask=encoded.cross_mask,
         ).last_hidden_state
-        prefix = self.config.compressed_condition_tokens
-        velocity = self.action_head(hidden[:, prefix + 1 :])
-        heads = None
-        if self.condition_head is not None:
-            heads = self.condition_head(hidden[:, :prefix].flatten(1))
-        return velocity, heads
+        velocity = self.action_head(hidden[:, prefix.shape[1] :])
+        return velocity, self.condition_outputs(hidden)
 
     def split_heads(
         self, heads: torch.Tensor | None
@@ -298,7 +306,11 @@ class SwitchVLAModel(nn.Module):
         num_steps: int | None = None,
         generator: torch.Generator | None = None,
     ) -> Prediction:
-        """Actions by Euler integration of the learned flow (10 steps), contact and behavior."""
+        """Actions by Euler integration of the learned flow (10 steps), contact and behavior.
+
+        The prefix and the cross-attention keys and values are computed once per chunk
+        (`CachedExpert`); each Euler step runs only the action tokens.
+        """
         config = self.config
         batch = len(inputs.state)
         device = inputs.state.device
@@ -306,16 +318,19 @@ class SwitchVLAModel(nn.Module):
         if noise is None:
             shape = (batch, config.chunk_size, config.action_dim)
             noise = torch.randn(shape, generator=generator, device=device)
-        captured: list[torch.Tensor | None] = []
+        expert = CachedExpert(
+            self.language_model.decoder,
+            self.prefix_embeddings(encoded, inputs.state),
+            encoded.hidden,
+            encoded.mask,
+        )
 
         def velocity(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-            v, heads = self.decode(encoded, inputs.state, x, t)
-            if not captured:
-                captured.append(heads)  # the prefix does not see x: any step gives the same
-            return v.float()
+            hidden = expert.actions(self.action_embeddings(x, t).to(encoded.hidden.dtype))
+            return self.action_head(hidden).float()
 
         actions = euler_sample(velocity, noise.float(), num_steps or config.num_inference_steps)
-        contact, behavior = self.split_heads(captured[0])
+        contact, behavior = self.split_heads(self.condition_outputs(expert.prefix_hidden))
         return Prediction(
             actions=actions,
             contact_probability=None if contact is None else torch.sigmoid(contact),

@@ -79,6 +79,7 @@ class SwitchSampler:
         chunk_size: int,
         p_cur: float,
         advance_path: AdvancePath,
+        home_tolerance: float = 0.02,
     ) -> None:
         if n_tasks < 1:
             raise ValueError("the sampler needs at least one task")
@@ -86,6 +87,7 @@ class SwitchSampler:
             raise ValueError(f"p_cur must be in [0, 1], got {p_cur}")
         self.n_tasks, self.chunk_size, self.p_cur = n_tasks, chunk_size, float(p_cur)
         self.advance_path = advance_path
+        self.home_tolerance = float(home_tolerance)
 
     def sample(
         self,
@@ -103,14 +105,7 @@ class SwitchSampler:
         k = self.chunk_size
         c_t = int(contact[t])
         if self.n_tasks == 1 or rng.random() < self.p_cur:
-            return SwitchSample(
-                l_pre=int(rng.integers(self.n_tasks)),
-                l_cur=task,
-                c_pre=int(rng.integers(2)),
-                behavior=FORWARD,
-                contact=c_t,
-                actions=forward_chunk(commands, t, k),
-            )
+            return self._forward(rng, commands, t, task, c_t)
         other = int(rng.integers(self.n_tasks - 1))
         l_cur = other + int(other >= task)  # uniform over the tasks except `task`
         if c_t == 1:
@@ -119,9 +114,23 @@ class SwitchSampler:
             behavior = ADVANCE
             path = self.advance_path(commands[t], l_cur)
             goal = path[-1] if len(path) else commands[t]
+            if np.max(np.abs(goal - commands[t])) <= self.home_tolerance:
+                return self._forward(rng, commands, t, task, c_t)
             actions = pad_path(path, goal, k)
         return SwitchSample(
             l_pre=task, l_cur=l_cur, c_pre=c_t, behavior=behavior, contact=c_t, actions=actions
+        )
+
+    def _forward(
+        self, rng: np.random.Generator, commands: np.ndarray, t: int, task: int, c_t: int
+    ) -> SwitchSample:
+        return SwitchSample(
+            l_pre=int(rng.integers(self.n_tasks)),
+            l_cur=task,
+            c_pre=int(rng.integers(2)),
+            behavior=FORWARD,
+            contact=c_t,
+            actions=forward_chunk(commands, t, self.chunk_size),
         )
 
 

@@ -136,3 +136,36 @@ def test_from_pretrained_loads_a_local_florence2_folder(tmp_path, tiny_config):
     assert torch.isfinite(model(inputs, targets)["total"])
     with pytest.raises(ValueError, match="does not match"):
         SwitchVLAModel(pretrained.with_overrides(text={"encoder_layers": 2}))
+
+
+def test_cached_expert_matches_the_full_decoder_pass(tiny_config, encoder):
+    """Inference caches the prefix and the cross-attention; training runs the full decoder."""
+    from switchvla.policy.expert_cache import CachedExpert
+    from switchvla.policy.flow_matching import euler_sample
+
+    torch.manual_seed(1)
+    model = SwitchVLAModel(tiny_config).eval()
+    inputs, _ = inputs_for(tiny_config, encoder)
+    assert not bool(inputs.l_cur.mask.all())  # padded instruction tokens are masked
+    noise = torch.randn(B, tiny_config.chunk_size, 16)
+    with torch.no_grad():
+        encoded = model.encode(inputs)
+        velocity, heads = model.decode(encoded, inputs.state, noise, torch.full((B,), 0.7))
+        expert = CachedExpert(
+            model.language_model.decoder,
+            model.prefix_embeddings(encoded, inputs.state),
+            encoded.hidden,
+            encoded.mask,
+        )
+        cached = model.action_head(
+            expert.actions(model.action_embeddings(noise, torch.full((B,), 0.7)))
+        )
+        torch.testing.assert_close(cached, velocity, atol=1e-5, rtol=1e-5)
+        torch.testing.assert_close(model.condition_outputs(expert.prefix_hidden), heads)
+
+        def full_velocity(x, t):
+            return model.decode(encoded, inputs.state, x, t)[0]
+
+        reference = euler_sample(full_velocity, noise, tiny_config.num_inference_steps)
+        sampled = model.sample(inputs, noise=noise).actions
+    torch.testing.assert_close(sampled, reference, atol=1e-5, rtol=1e-5)

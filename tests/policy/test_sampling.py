@@ -85,14 +85,29 @@ def test_advance_branch_out_of_contact_follows_the_minimum_jerk_path_home():
 def test_short_advance_path_is_padded_with_the_home_pose():
     rng = np.random.default_rng(3)
     near = COMMANDS.copy()
-    near[2] = [0.01, 0.0]  # a_2 right next to task a's home: a path of one or two steps
+    near[2] = [0.05, 0.0]  # a_2 right next to task a's home: a path of one or two steps
     sample = next(
         s
         for s in (sampler(0.0).sample(rng, near, CONTACT, 2, 2) for _ in range(50))
         if s.l_cur == 0
     )
-    np.testing.assert_allclose(sample.actions, np.tile(HOMES["a"], (K, 1)), atol=0.01)
+    assert sample.behavior == ADVANCE
+    np.testing.assert_allclose(sample.actions, np.tile(HOMES["a"], (K, 1)), atol=0.05)
     np.testing.assert_allclose(sample.actions[-1], HOMES["a"])
+
+
+def test_a_frame_already_at_the_new_home_is_a_forward_sample():
+    """At l_cur's home "advance" would mean standing still where l_cur's demos start moving."""
+    rng = np.random.default_rng(6)
+    at_home = COMMANDS.copy()
+    at_home[2] = [0.01, 0.0]  # within the 0.02 tolerance of task a's home
+    samples = [sampler(0.0).sample(rng, at_home, CONTACT, 2, 2) for _ in range(60)]
+    advance = [s for s in samples if s.behavior == ADVANCE]
+    forward = [s for s in samples if s.behavior == FORWARD]
+    assert advance and all(s.l_cur == 1 for s in advance)  # task b's home is far away
+    assert forward and all(s.l_cur == 2 for s in forward)  # drawn a: the frame's own task
+    assert len(advance) + len(forward) == len(samples)
+    np.testing.assert_array_equal(forward[0].actions, forward_chunk(at_home, 2, K))
 
 
 def test_branch_frequencies_follow_p_cur():
