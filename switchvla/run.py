@@ -64,7 +64,8 @@ def _step_printer(fps: float, quiet: bool):
         last["decision"] = decision
         if quiet and not changed:
             return
-        active = ",".join(entry.filter_active) or "-"
+        kinds = sorted({row.split(":")[0] for row in entry.filter_active})
+        active = ",".join(kinds) or "-"
         print(
             f"t {entry.step / fps:6.2f} s  step {entry.step:4d}  "
             f"{behavior_name(entry.behavior):8s}  contact {entry.contact_probability:4.2f}  "

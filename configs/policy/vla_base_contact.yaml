@@ -19,7 +19,8 @@ loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4}
 inference:
   ensemble_horizon: 30       # first 30 actions of each chunk are ensembled (paper)
   ensemble_m: 0.01           # ACT weights exp(-m i), i = 0 the oldest prediction
-  replan_every: 1            # predict a chunk every n steps (1: every step, the paper)
+  replan_every: 2            # a chunk every n steps (the paper: 1). 2 halves the mean step
+                             # cost (cpu preset: chunk 56 ms, loop 16 Hz at 1, 28 Hz at 2)
   num_steps: 10              # Euler steps of the flow
   settle_steps: 30           # l_pre <- l_cur once a chunk ran under the new instruction
   settle_on_advance: true    # ... and at once when advance is predicted (paper)

@@ -1,9 +1,11 @@
 """Policy speed: ms per `step` (CPU preset and Florence-2-base sizes), training samples/s, and
 `loop_hz`, the rate of the full closed loop (three cameras, policy, safety filter, physics).
 
-A step that predicts a new chunk (10 Euler steps) is the expensive case; with
-`replan_every = n` only every n-th step predicts and the others read the ensembler, so the
-median falls to the cheap case while p99 stays the prediction cost. Both are reported per n.
+A step that predicts a new chunk (10 Euler steps) is the expensive case (`chunk_ms_*`, the
+steps of `replan_every = 1`); with `replan_every = n` only every n-th step predicts and the
+others read the ensembler. The top-level `step_ms_*` and `loop_hz` are those of the shipped
+setting (`inference.replan_every` in configs/policy/switchvla.yaml, or the checkpoint's);
+every n in `--replan` is reported under `cpu` and `loop`.
 Weights are random unless `--checkpoint` names a trained policy (timings do not depend on
 the values). Threads: `--threads` (default 1: on a shared 2-core machine a second OpenMP
 thread competing with another process makes small matmuls up to 100x slower).
@@ -107,11 +109,31 @@ def loop_rate(env, policy, steps: int) -> dict[str, float]:
     }
 
 
+def shipped_replan_every(checkpoint: str | None) -> int:
+    """The replan_every a user gets: the checkpoint's, else the policy config's."""
+    if checkpoint:
+        from switchvla.policy.checkpoint import read_checkpoint, resolve_checkpoint
+
+        return int(read_checkpoint(resolve_checkpoint(checkpoint)).inference["replan_every"])
+    from omegaconf import OmegaConf
+
+    from switchvla.config import CONFIG_DIR
+
+    policy = OmegaConf.load(CONFIG_DIR / "policy" / "switchvla.yaml")
+    return int(policy.inference.replan_every)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m switchvla.bench policy", description=__doc__)
     parser.add_argument("--scene", default="workstation1")
     parser.add_argument("--steps", type=int, default=60, help="policy steps timed per setting")
-    parser.add_argument("--replan", type=int, nargs="+", default=[1, 5], help="replan_every values")
+    parser.add_argument(
+        "--replan",
+        type=int,
+        nargs="+",
+        default=None,
+        help="replan_every values (default: 1 and the shipped setting)",
+    )
     parser.add_argument("--florence-steps", type=int, default=5, help="0 skips florence2_base")
     parser.add_argument("--loop-steps", type=int, default=90)
     parser.add_argument("--train-batch", type=int, default=32)
@@ -141,8 +163,11 @@ def main(argv: list[str] | None = None) -> int:
             return policy
         return random_policy("cpu", config, replan)
 
+    shipped = shipped_replan_every(args.checkpoint)
+    replans = sorted(set(args.replan or [1, shipped]) | {1, shipped})
     result: dict = {
         "scene": args.scene,
+        "replan_every": shipped,
         "threads": torch.get_num_threads(),
         "checkpoint": args.checkpoint,
         "params": {
@@ -152,22 +177,30 @@ def main(argv: list[str] | None = None) -> int:
         "cpu": {},
         "loop": {},
     }
-    for replan in args.replan:
+    for replan in replans:
         policy = cpu_policy(replan)
         result["cpu"][f"replan_every_{replan}"] = step_figures(
             step_times(policy, observation, args.steps)
         )
         result["loop"][f"replan_every_{replan}"] = loop_rate(env, policy, args.loop_steps)
-    first = result["cpu"][f"replan_every_{args.replan[0]}"]
-    result["step_ms_median"], result["step_ms_p99"] = first["step_ms_median"], first["step_ms_p99"]
-    result["loop_hz"] = result["loop"][f"replan_every_{args.replan[0]}"]["loop_hz"]
+    chunk, default = result["cpu"]["replan_every_1"], result["cpu"][f"replan_every_{shipped}"]
+    result["chunk_ms_median"], result["chunk_ms_p99"] = (
+        chunk["step_ms_median"],
+        chunk["step_ms_p99"],
+    )
+    result["step_ms_median"] = default["step_ms_median"]
+    result["step_ms_p99"] = default["step_ms_p99"]
+    result["step_ms_mean"] = default["step_ms_mean"]
+    result["loop_hz"] = result["loop"][f"replan_every_{shipped}"]["loop_hz"]
     if args.florence_steps > 0:
         policy = random_policy("florence2_base", config, 1)
         result["florence2_base"] = step_figures(
             step_times(policy, observation, args.florence_steps)
         )
-    result["train_samples_per_s"] = training_samples_per_s(
-        "cpu", args.train_batch, args.train_steps
+    result["train_samples_per_s"] = (
+        training_samples_per_s("cpu", args.train_batch, args.train_steps)
+        if args.train_steps > 0
+        else None
     )
     result["train_batch_size"] = args.train_batch
     result["image_ms"] = summary(time_calls(env.render, 20)) if env.sim.render else None

@@ -115,3 +115,24 @@ def test_two_process_ddp(dataset_dir, tmp_path):
     assert "global batch 8" in result.stderr
     checkpoint = read_checkpoint(tmp_path / "ddp")
     assert checkpoint.step == 3
+
+
+def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
+    from switchvla.policy.ship import ship
+
+    run = tmp_path / "run"
+    main(command(dataset_dir, run, 2))
+    dest = ship(run, tmp_path / "checkpoints" / "demo")
+    assert sorted(p.name for p in dest.iterdir()) == [
+        "MODEL_CARD.md",
+        "config.yaml",
+        "metrics.csv",
+        "metrics.png",
+        "policy.pt",
+    ]
+    assert read_checkpoint(dest / "policy.pt").step == 2
+    card = (dest / "MODEL_CARD.md").read_text()
+    assert "2 steps x batch 4 = 8 samples" in card
+    assert "behavior accuracy" in card and "policy=switchvla" in card
+    with pytest.raises(FileNotFoundError, match="no policy checkpoint"):
+        ship(tmp_path / "nothing", tmp_path / "x")

@@ -1,0 +1,152 @@
+"""`python -m switchvla.policy.ship RUN_DIR DEST`: a trained run -> a checkpoint folder to share.
+
+DEST gets what `load_policy` needs and what a reader needs to trust it:
+
+    policy.pt      EMA weights, model config, stats, tasks, home poses, inference settings
+    config.yaml    the run's resolved training config
+    metrics.csv    held-out curves (action error, contact and behavior accuracy) and .png
+    MODEL_CARD.md  data, budget, held-out figures, how to reproduce and how to load
+
+The model card is written from the files themselves (checkpoint, config, metrics, dataset
+metadata), so it cannot drift from what was trained.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from switchvla.io_utils import atomic_path
+from switchvla.policy.checkpoint import CHECKPOINT_DIR, POLICY_FILE, read_checkpoint
+
+RUN_FILES = ("config.yaml", "metrics.csv", "metrics.png")
+
+
+def last_metrics(path: Path) -> dict[str, float]:
+    with path.open() as file:
+        rows = [row for row in csv.DictReader(file) if row.get("eval_behavior_acc") != ""]
+    if not rows:
+        raise ValueError(f"{path}: no held-out evaluation rows")
+    return {key: float(value) for key, value in rows[-1].items() if value not in ("", None)}
+
+
+def dataset_summary(dataset: str | None) -> str:
+    if not dataset:
+        return "unknown"
+    info = Path(dataset) / "meta" / "info.json"
+    if not info.is_file():
+        return f"`{dataset}`"
+    meta = json.loads(info.read_text())
+    return (
+        f"`{dataset}`: {meta.get('total_episodes')} scripted-expert demonstrations, "
+        f"{meta.get('total_frames')} frames at {meta.get('fps')} Hz, "
+        f"{meta.get('total_tasks')} tasks (no switch-specific data)"
+    )
+
+
+def model_card(run: Path, dest_name: str) -> str:
+    checkpoint = read_checkpoint(run / CHECKPOINT_DIR / POLICY_FILE)
+    config = OmegaConf.load(run / "config.yaml")
+    train, policy = config.train, config.policy
+    metrics = last_metrics(run / "metrics.csv")
+    model = checkpoint.model_config
+    from switchvla.policy.modeling_switchvla import SwitchVLAModel, count_parameters
+
+    params = count_parameters(SwitchVLAModel(model, load_pretrained=False))
+    variant = {
+        "switchvla": "SwitchVLA: previous + current instruction and previous contact in; "
+        "contact and behavior heads; trained with the forward/rollback/advance sampler",
+        "vla_base_contact": "ablation: contact input and head, no behavior head",
+        "vla_base": "the standard VLA baseline: current instruction only, forward samples",
+    }.get(str(policy.name), str(policy.name))
+
+    def held(name: str) -> str:
+        value = metrics.get(f"eval_{name}")
+        return "n/a" if value is None or value != value else f"{value:.3f}"
+
+    samples = int(metrics.get("samples_seen", checkpoint.step * int(train.batch_size)))
+    hours = metrics.get("elapsed_s", 0.0) / 3600.0
+    tasks = ", ".join(f"`{name}`" for name in checkpoint.tasks.names)
+    inference = ", ".join(f"{k} {v}" for k, v in checkpoint.inference.items())
+    command = (
+        f"python -m switchvla.train scene={checkpoint.scene} policy={policy.name} "
+        f"dataset={config.dataset} train={train.name}"
+    )
+    return f"""# `{dest_name}` — {policy.name} on {checkpoint.scene}
+
+{variant}.
+
+| | |
+|---|---|
+| scene / tasks | {checkpoint.scene}: {tasks} |
+| model | preset `{model.preset}`, {params:,} parameters, observation `{model.observation}` \
+({", ".join(model.cameras)} at {model.image_size}x{model.image_size}), K = {model.chunk_size}, \
+language `{model.language}` |
+| data | {dataset_summary(config.dataset)} |
+| budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
+lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then constant), EMA {train.ema_decay}, \
+{train.threads} torch thread(s) on a 2-core CPU, {hours:.2f} h |
+| sampler | P_cur {policy.p_cur}, loss weights {dict(policy.loss_weights)} |
+| held-out (last evaluation, step {int(metrics["step"])}) | action MSE (normalised) \
+{held("action_mse")} (forward {held("action_mse_forward")}, rollback \
+{held("action_mse_rollback")}, advance {held("action_mse_advance")}), contact accuracy \
+{held("contact_acc")}, behavior accuracy {held("behavior_acc")} |
+| inference | {inference} |
+
+Curves: `metrics.csv`, `metrics.png`; the resolved training config: `config.yaml`.
+
+Reproduce (the dataset first: `python -m switchvla.collect --scene {checkpoint.scene} \
+--episodes-per-task 50 --out {config.dataset} --workers 2`):
+
+    {command}
+
+Use:
+
+    python -m switchvla.run --scene {checkpoint.scene} --policy checkpoints/{dest_name}
+    python -m switchvla.eval --scene {checkpoint.scene} --policy checkpoints/{dest_name} \\
+        --suite pairwise --trials 1 --out outputs/eval/{dest_name}
+"""
+
+
+def ship(run: Path, dest: Path) -> Path:
+    source = run / CHECKPOINT_DIR / POLICY_FILE
+    if not source.is_file():
+        raise FileNotFoundError(f"{source}: no policy checkpoint in run folder {run}")
+    missing = [name for name in RUN_FILES if not (run / name).is_file()]
+    if missing:
+        raise FileNotFoundError(f"run folder {run} lacks {missing}")
+    card = model_card(run, dest.name)
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in (*RUN_FILES, f"{CHECKPOINT_DIR}/{POLICY_FILE}"):
+        with atomic_path(dest / Path(name).name) as tmp:
+            shutil.copyfile(run / name, tmp)
+    with atomic_path(dest / "MODEL_CARD.md") as tmp:
+        Path(tmp).write_text(card)
+    return dest
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m switchvla.policy.ship",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("run", type=Path, help="a training run folder")
+    parser.add_argument("dest", type=Path, help="e.g. checkpoints/workstation1")
+    args = parser.parse_args(argv)
+    try:
+        dest = ship(args.run, args.dest)
+    except (FileNotFoundError, ValueError) as error:
+        raise SystemExit(f"error: {error}") from None
+    print(f"wrote {dest} ({', '.join(sorted(p.name for p in dest.iterdir()))})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
