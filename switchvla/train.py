@@ -273,6 +273,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             config,
             limits,
             p_cur=float(policy_raw["p_cur"]),
+            rest_tolerance=policy_raw.get("rest_tolerance"),
             holdout_fraction=settings.holdout_fraction,
             split_seed=settings.split_seed,
             cache_dir=run_dir / "cache",

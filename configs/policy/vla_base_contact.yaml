@@ -14,6 +14,9 @@ use_contact: true
 use_behavior: false
 # Probability of a forward sample; the rest are rollback (in contact) or advance (not).
 p_cur: 0.5
+# Episode frames after the robot is back within this of its start pose are not sampled
+# (null: all frames): at home, 'done, stay' and 'start, go' differ only by a few pixels.
+rest_tolerance: 0.05
 loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4}
 # Run-time settings (switchvla/policy/inference.py InferenceSettings), stored in checkpoints.
 inference:

@@ -22,7 +22,12 @@ from switchvla.policy.frame_cache import open_frame_cache
 from switchvla.policy.language import InstructionEncoder, InstructionTokens
 from switchvla.policy.modeling_switchvla import ModelInputs, Targets
 from switchvla.policy.normalization import NormStats
-from switchvla.policy.sampling import SwitchSampler, command_sequence, home_path_function
+from switchvla.policy.sampling import (
+    SwitchSampler,
+    command_sequence,
+    frames_before_rest,
+    home_path_function,
+)
 
 
 @dataclass(frozen=True)
@@ -96,7 +101,10 @@ class TrainingData:
         split_seed: int = 0,
         build_cache: bool = True,
         progress: bool = True,
+        rest_tolerance: float | None = 0.05,
     ) -> None:
+        """`rest_tolerance`: drop each episode's trailing frames back at its start pose
+        (`sampling.frames_before_rest`); None keeps every frame."""
         self.reader = DatasetReader(root)
         self.config = config
         if self.reader.num_episodes == 0:
@@ -112,6 +120,12 @@ class TrainingData:
         self.object_names = list(spec.object_names)
         self.home_poses = self._home_poses(limits)
         self.bounds = self.reader.episode_bounds
+        self.sample_bounds = [
+            (a, b)
+            if rest_tolerance is None
+            else (a, a + frames_before_rest(self.arrays.state[a:b], rest_tolerance))
+            for a, b in self.bounds
+        ]
         self.episode_task = [e.task_index for e in self.reader.episodes]
         self.train_episodes, self.eval_episodes = split_episodes(
             self.episode_task, holdout_fraction, split_seed
@@ -167,7 +181,7 @@ class TrainingData:
     def frames_of(self, episodes: list[int]) -> np.ndarray:
         if not episodes:
             return np.zeros(0, dtype=np.int64)
-        return np.concatenate([np.arange(*self.bounds[e]) for e in episodes])
+        return np.concatenate([np.arange(*self.sample_bounds[e]) for e in episodes])
 
     def tokens(self, encoder: InstructionEncoder) -> InstructionTokens:
         """The (n_tasks, L, ...) instruction table, computed once."""

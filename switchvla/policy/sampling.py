@@ -45,6 +45,21 @@ class SwitchSample:
     actions: np.ndarray  # (K, D) absolute command targets (not normalised)
 
 
+def frames_before_rest(state: np.ndarray, tolerance: float) -> int:
+    """How many leading frames of an episode to sample from: up to the last frame that is
+    farther than `tolerance` (any joint) from the episode's first state.
+
+    Demonstrations start and end at the same home pose. The frames after the robot is back
+    there teach "stay still at home", the frames at the start "leave home": the same joints,
+    opposite actions, and only a few pixels (the object on the plate) tell them apart. A
+    policy trained on both stood still at the start; the trailing frames are dropped (the
+    task is done and judged before the robot is home, so nothing is lost at run time).
+    """
+    state = np.asarray(state, dtype=float)
+    away = np.flatnonzero(np.abs(state - state[:1]).max(axis=1) > tolerance)
+    return len(state) if len(away) == 0 else int(away[-1]) + 1
+
+
 def command_sequence(state: np.ndarray, action: np.ndarray) -> np.ndarray:
     """[state[0], action[0], ..., action[T-1]]: the paper's a_0 .. a_T of one episode."""
     return np.concatenate([np.asarray(state[:1]), np.asarray(action)], axis=0)

@@ -19,6 +19,7 @@ from switchvla.policy.sampling import (
     SwitchSampler,
     command_sequence,
     forward_chunk,
+    frames_before_rest,
     home_path_function,
     rollback_chunk,
 )
@@ -122,3 +123,10 @@ def test_single_task_is_always_forward():
     rng = np.random.default_rng(5)
     one = SwitchSampler(1, K, 0.0, home_path_function(HOMES, ["a"]))
     assert one.sample(rng, COMMANDS, CONTACT, 5, 0).behavior == FORWARD
+
+
+def test_frames_back_at_the_start_pose_at_the_end_are_not_sampled():
+    out_and_back = np.array([[0.0], [0.01], [0.3], [0.6], [0.3], [0.04], [0.0], [0.0]])
+    assert frames_before_rest(out_and_back, 0.05) == 5  # frames 5..7 are back home
+    assert frames_before_rest(out_and_back, 0.5) == 4
+    assert frames_before_rest(np.zeros((4, 2)), 0.05) == 4  # never left: keep all

@@ -1,0 +1,57 @@
+"""The shipped default checkpoint: its card's claims hold, and it drives the robot closed loop.
+
+The closed-loop check is short (a few seconds of one task): the policy must start the task
+under its first instruction (forward, the acting gripper moving towards its object), and the
+filter must have executed nothing unsafe with no collision recorded by MuJoCo.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from switchvla.config import load_config
+from switchvla.eval.runner import run_trial, tcp_locator
+from switchvla.eval.scenario import parse_scenario
+from switchvla.policy.interface import BEHAVIORS
+from switchvla.policy.loading import load_policy
+from switchvla.sim.env import WorkstationEnv
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = ROOT / "checkpoints" / "workstation1"
+
+
+def test_the_shipped_checkpoint_has_its_card_and_held_out_curves():
+    for name in ("policy.pt", "MODEL_CARD.md", "config.yaml", "metrics.csv", "metrics.png"):
+        assert (SHIPPED / name).is_file(), name
+    with (SHIPPED / "metrics.csv").open() as file:
+        rows = list(csv.DictReader(file))
+    first, last = rows[0], rows[-1]
+    assert float(last["eval_action_mse"]) < float(first["eval_action_mse"])
+    assert float(last["eval_contact_acc"]) >= 0.9
+    assert float(last["eval_behavior_acc"]) >= 0.9
+
+
+@pytest.mark.slow
+def test_the_shipped_checkpoint_starts_its_task_safely():
+    config = load_config(["scene=workstation1", "criteria.stage_timeout_s=5"])
+    env = WorkstationEnv.from_config(config)
+    policy = load_policy(SHIPPED, config, device="cpu")
+    scenario = parse_scenario(
+        {"tasks": ["lemon_to_plate"], "switches": []}, config.tasks, name="short"
+    )
+    task = scenario.resolve(config.tasks)[0]
+    locate = tcp_locator(env)
+    start = env.reset(11)
+    target = np.asarray(start.object_poses[task.target][:3])
+    before = np.linalg.norm(locate(start, task.arm) - target)
+    trial = run_trial(env, policy, scenario, config, seed=11)
+    after = np.linalg.norm(locate(env.observe(), task.arm) - target)
+    env.close()
+    assert trial.unsafe_commands_executed == 0 and trial.collisions == 0
+    first_second = [BEHAVIORS[step.behavior] for step in trial.log[:15]]
+    assert first_second.count("forward") >= 12, first_second
+    assert after < before - 0.05, (before, after)  # moved at least 5 cm towards the lemon
