@@ -79,3 +79,42 @@ def test_bench_lists_its_suites():
     result = run("switchvla.bench", "--help")
     assert result.returncode == 0
     assert "sim" in result.stdout and "safety" in result.stdout
+
+
+def test_eval_writes_tables_logs_annotated_videos_and_resumes(tmp_path: Path):
+    scenario = tmp_path / "gum.yaml"
+    scenario.write_text("name: gum\ntasks: [red_gum_to_plate]\nswitches: []\n")
+    out = tmp_path / "eval"
+    args = (
+        "switchvla.eval",
+        "--scene",
+        "workstation2",
+        "--policy",
+        "scripted",
+        "--scenario",
+        str(scenario),
+        "--trials",
+        "2",
+        "--videos",
+        "1",
+        "--out",
+        str(out),
+        "--json",
+    )
+    result = run(*args)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["trials"] == 2 and summary["success"] == {"none": 1.0}
+    assert summary["unsafe_commands_executed"] == 0 and summary["collisions"] == 0
+    logs = sorted((out / "trials" / "gum").glob("*.json"))
+    assert len(logs) == 2
+    log = json.loads(logs[0].read_text())["log"]
+    assert {"behavior", "contact_probability", "filter_active"} <= set(log[0])
+    assert (out / "table_cases.md").is_file() and (out / "failures.png").is_file()
+    reader = imageio.get_reader(str(out / "videos" / "gum-000.mp4"), format="FFMPEG")
+    frames = [frame for frame in reader]  # list(reader) asks len(): inf for an MP4 stream
+    assert len(frames) == len(log) and frames[0].shape[0] > 128  # cameras + banner
+    stamp = logs[0].stat().st_mtime_ns
+    again = run(*args)  # everything is on disk: nothing runs again
+    assert again.returncode == 0 and json.loads(again.stdout)["trials"] == 2
+    assert logs[0].stat().st_mtime_ns == stamp

@@ -43,6 +43,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from switchvla.eval import report
     from switchvla.eval.evaluate import run_trials, summarize
+    from switchvla.eval.overlay import annotate
     from switchvla.eval.scenario import builtin_suite, load_scenario_file
     from switchvla.io_utils import write_json
     from switchvla.sim.video import VideoRecorder
@@ -62,8 +63,17 @@ def main(argv: list[str] | None = None) -> int:
 
     def save_video(record: dict, frames) -> None:
         video = VideoRecorder(fps=config.sim.control_hz)
-        for frame in frames:
-            video.add(frame)
+        for frame, step in zip(frames, record["log"], strict=True):
+            video.add(
+                annotate(
+                    frame,
+                    time_s=step["step"] / config.sim.control_hz,
+                    instruction=step["instruction"],
+                    behavior=step["behavior"],
+                    contact_probability=step["contact_probability"],
+                    filter_active=bool(step["filter_active"]),
+                )
+            )
         name = record["scenario"].replace(">", "").replace(":", "_")
         video.save(args.out / "videos" / f"{name}-{record['trial']:03d}.mp4")
 
