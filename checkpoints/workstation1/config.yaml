@@ -456,7 +456,7 @@ policy:
     seed: 0
 train:
   name: cpu_full
-  steps: 3000
+  steps: 6000
   batch_size: 32
   lr: 0.001
   weight_decay: 0.0001

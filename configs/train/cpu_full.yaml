@@ -5,7 +5,7 @@ defaults:
   - cpu
   - _self_
 name: cpu_full
-steps: 3000
+steps: 6000
 ema_decay: 0.995
 threads: 2
 eval_every: 250

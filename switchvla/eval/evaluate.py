@@ -112,7 +112,9 @@ def run_trials(
     executor = None
     if workers > 1 and len(jobs) > 1:
         executor = ProcessPoolExecutor(
-            workers, mp_context=mp.get_context("spawn"), initializer=_init,
+            workers,
+            mp_context=mp.get_context("spawn"),
+            initializer=_init,
             initargs=(overrides, policy_spec),
         )
     elif jobs:
@@ -158,7 +160,12 @@ def summarize(records: list[dict]) -> dict:
         case = record["case"]
         by_scenario[record["scenario"]].append(bool(record["success"]))
         if case == "long":
-            long[record["scenario"]].append(record["accumulated"])
+            # A trial that failed early has no verdicts for the later lengths: failed too.
+            transitions = len(record["tasks"]) - 1
+            accumulated = list(record["accumulated"])[:transitions]
+            long[record["scenario"]].append(
+                accumulated + [False] * (transitions - len(accumulated))
+            )
         else:
             by_case[case].append(bool(record["success"]))
         if not record["success"] and record["failure"]:

@@ -109,3 +109,24 @@ def test_delivering_the_old_object_anyway_is_neglect():
     judge, _ = run(frames)
     assert not judge.result.success
     assert judge.result.failure == "instruction neglect"
+
+
+def test_long_sequences_accumulate_per_length_with_early_failures_counted():
+    from switchvla.eval.evaluate import summarize
+
+    def record(accumulated, success):
+        return {
+            "scenario": "LR1",
+            "case": "long",
+            "tasks": ["a", "b", "c", "d"],
+            "success": success,
+            "accumulated": accumulated,
+            "failure": None if success else "halt",
+            "unsafe_commands_executed": 0,
+            "collisions": 0,
+        }
+
+    # one trial completed all three transitions, one stopped after its first stage failed
+    summary = summarize([record([True, True, True], True), record([False], False)])
+    assert summary["long"]["LR1"] == {"length_2": 0.5, "length_3": 0.5, "length_4": 0.5}
+    assert summary["trials"] == 2 and summary["failures"] == {"halt": 1}
