@@ -14,6 +14,17 @@ def run(*args: str) -> subprocess.CompletedProcess:
     )
 
 
+def one_task_scenario(folder: Path, name: str, task: str) -> Path:
+    path = folder / f"{name}.yaml"
+    path.write_text(f"name: {name}\ntasks: [{task}]\nswitches: []\nseed: 2\n")
+    return path
+
+
+def mp4_frames(path: Path) -> list:
+    reader = imageio.get_reader(str(path), format="FFMPEG")
+    return [frame for frame in reader]  # list(reader) asks len(): inf for an MP4 stream
+
+
 def test_doctor_reports_backend_scenes_and_fk_agreement():
     result = run("switchvla.doctor", "--json", "--fk-samples", "50")
     assert result.returncode == 0, result.stderr
@@ -25,8 +36,7 @@ def test_doctor_reports_backend_scenes_and_fk_agreement():
 
 
 def test_run_scripted_writes_an_annotated_video_and_a_summary(tmp_path: Path):
-    scenario = tmp_path / "one.yaml"
-    scenario.write_text("name: one\ntasks: [red_gum_to_plate]\nswitches: []\nseed: 2\n")
+    scenario = one_task_scenario(tmp_path, "one", "red_gum_to_plate")
     out = tmp_path / "out"
     result = run(
         "switchvla.run",
@@ -49,8 +59,7 @@ def test_run_scripted_writes_an_annotated_video_and_a_summary(tmp_path: Path):
     assert summary["success"] is True and summary["stages"][0]["task"] == "red_gum_to_plate"
     assert summary["unsafe_commands_executed"] == 0 and summary["collisions"] == 0
     assert len(summary["behaviors"]) == summary["steps"] > 0
-    reader = imageio.get_reader(str(out / "demo.mp4"), format="FFMPEG")
-    frames = [frame for frame in reader]
+    frames = mp4_frames(out / "demo.mp4")
     assert len(frames) == summary["steps"]
     assert frames[0].shape[1] == 3 * 128 and frames[0].shape[0] > 128  # cameras + banner
 
@@ -82,8 +91,7 @@ def test_bench_lists_its_suites():
 
 
 def test_eval_writes_tables_logs_annotated_videos_and_resumes(tmp_path: Path):
-    scenario = tmp_path / "gum.yaml"
-    scenario.write_text("name: gum\ntasks: [red_gum_to_plate]\nswitches: []\n")
+    scenario = one_task_scenario(tmp_path, "gum", "red_gum_to_plate")
     out = tmp_path / "eval"
     args = (
         "switchvla.eval",
@@ -111,8 +119,7 @@ def test_eval_writes_tables_logs_annotated_videos_and_resumes(tmp_path: Path):
     log = json.loads(logs[0].read_text())["log"]
     assert {"behavior", "contact_probability", "filter_active"} <= set(log[0])
     assert (out / "table_cases.md").is_file() and (out / "failures.png").is_file()
-    reader = imageio.get_reader(str(out / "videos" / "gum-000.mp4"), format="FFMPEG")
-    frames = [frame for frame in reader]  # list(reader) asks len(): inf for an MP4 stream
+    frames = mp4_frames(out / "videos" / "gum-000.mp4")
     assert len(frames) == len(log) and frames[0].shape[0] > 128  # cameras + banner
     stamp = logs[0].stat().st_mtime_ns
     again = run(*args)  # everything is on disk: nothing runs again
