@@ -3,8 +3,9 @@
 Records scripted demonstrations of every task of a scene into a LeRobot v3 dataset. Each
 episode is written atomically; re-running the same command skips the episodes already there,
 so a killed collection resumes without duplicates. Seeds are `--seed-base + k`; a seed the
-expert fails on is logged and skipped. Per-task home poses (the mean first action of each
-task's demonstrations) are stored with the dataset.
+expert fails on is logged and skipped. `--noise-sigma` perturbs the executed commands and
+records the plan (DART; `switchvla/expert/noise.py`). Per-task home poses (the mean first
+action of each task's demonstrations) are stored with the dataset.
 """
 
 from __future__ import annotations
@@ -28,14 +29,14 @@ log = logging.getLogger("switchvla.collect")
 _WORKER: dict = {}
 
 
-def _init_worker(overrides: list[str]) -> None:
+def _init_worker(overrides: list[str], noise=None) -> None:
     exit_with_parent()
     from switchvla.expert.solver import PlacoArmSolver
     from switchvla.sim.env import WorkstationEnv
 
     config = load_config(overrides)
     env = WorkstationEnv.from_config(config)
-    _WORKER.update(config=config, env=env, solver=PlacoArmSolver(env.kinematics))
+    _WORKER.update(config=config, env=env, solver=PlacoArmSolver(env.kinematics), noise=noise)
 
 
 def _record(job: tuple[str, int]):
@@ -47,7 +48,12 @@ def _record(job: tuple[str, int]):
     config = _WORKER["config"]
     try:
         episode = record_demonstration(
-            _WORKER["env"], config, find_task(config.tasks, task_name), seed, _WORKER["solver"]
+            _WORKER["env"],
+            config,
+            find_task(config.tasks, task_name),
+            seed,
+            _WORKER["solver"],
+            noise=_WORKER["noise"],
         )
         return job, episode, None
     except (DemonstrationFailed, UnreachableError) as error:
@@ -64,6 +70,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed-base", type=int, default=0)
     parser.add_argument("--max-failures", type=int, default=20, help="per task, before giving up")
     parser.add_argument("--workers", type=int, default=1, help="parallel simulator processes")
+    parser.add_argument("--noise-sigma", type=float, default=0.0,
+                        help="rad: perturb executed arm commands by this much (0: off; DART)")
+    parser.add_argument("--noise-tau", type=float, default=0.7, help="s: noise correlation time")
+    parser.add_argument("--noise-fade", type=float, default=1.0,
+                        help="s: noise fades to 0 this long around each gripper change")
     parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. sim.image_height=96")
     args = parser.parse_args(argv)
     if args.scene not in group_choices("scene"):
@@ -71,6 +82,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes_per_task < 1 or args.workers < 1:
         parser.error("--episodes-per-task and --workers must be at least 1")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    from switchvla.expert.noise import NoiseSettings
+
+    try:
+        noise = NoiseSettings(args.noise_sigma, args.noise_tau, args.noise_fade)
+    except ValueError as error:
+        parser.error(str(error))
+    noise = noise if noise.sigma > 0 else None
 
     from switchvla.data.lerobot_writer import DatasetWriter
     from switchvla.data.spec import DatasetSpec
@@ -124,10 +142,10 @@ def main(argv: list[str] | None = None) -> int:
     executor = None
     if args.workers > 1:
         executor = ProcessPoolExecutor(
-            args.workers, mp_context=context, initializer=_init_worker, initargs=(overrides,)
+            args.workers, mp_context=context, initializer=_init_worker, initargs=(overrides, noise)
         )
     else:
-        _init_worker(overrides)
+        _init_worker(overrides, noise)
     futures: set = set()
     ready: list = []
 

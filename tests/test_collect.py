@@ -55,3 +55,22 @@ def test_collect_two_episodes_then_resume_without_duplicates(tmp_path):
     assert np.mean(phases[in_contact] >= 1) > 0.9  # the tracker debounces the first frames
     home = reader.home_poses["lemon_to_plate"]
     np.testing.assert_allclose(home, reader.arrays.action[reader.episodes[0].from_index], atol=1e-6)
+
+
+def test_noisy_collection_records_the_plan_while_executing_off_it(tmp_path):
+    """DART: the recorded action is the plan, the recorded state follows plan + noise."""
+    out = tmp_path / "noisy"
+    run = collect(out, "--episodes-per-task", "1", "--tasks", "R1.1", "--noise-sigma", "0.03")
+    assert run.returncode == 0, run.stderr
+    clean = tmp_path / "clean"
+    assert collect(clean, "--episodes-per-task", "1", "--tasks", "R1.1").returncode == 0
+    lag = []
+    for root in (clean, out):
+        reader = DatasetReader(root)
+        e = reader.episodes[0]
+        state = reader.arrays.state[e.from_index + 1 : e.from_index + e.length]
+        plan = reader.arrays.action[e.from_index : e.from_index + e.length - 1]
+        lag.append(np.median(np.abs(state - plan).max(axis=1)))
+    assert lag[1] > 3 * lag[0]  # the noisy robot is well off the recorded plan
+    bad = collect(tmp_path / "bad", "--episodes-per-task", "1", "--noise-sigma", "-1")
+    assert bad.returncode != 0 and "sigma" in bad.stderr

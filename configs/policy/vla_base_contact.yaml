@@ -17,6 +17,11 @@ p_cur: 0.5
 # Episode frames after the robot is back within this of its start pose are not sampled
 # (null: all frames): at home, 'done, stay' and 'start, go' differ only by a few pixels.
 rest_tolerance: 0.05
+# Previous contact of rollback/advance samples: the contact of a frame within this many frames
+# of t (either direction), flipped with c_pre_flip; c_pre = c_t (window 0, flip 0) lets the
+# contact head copy its input after a switch (switchvla/policy/sampling.py).
+c_pre_window: 4
+c_pre_flip: 0.1
 loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4}
 # Run-time settings (switchvla/policy/inference.py InferenceSettings), stored in checkpoints.
 inference:

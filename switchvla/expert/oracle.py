@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from itertools import islice
 
 import numpy as np
 
@@ -94,6 +95,13 @@ class ScriptedExpert:
         elif self._last is None:
             self._last = obs.joint_positions.copy()
         return self._last.copy()
+
+    def upcoming(self, n: int) -> np.ndarray:
+        """The next `n` (or fewer) queued targets, without consuming them."""
+        targets = [target for target, _ in islice(self._queue, n)]
+        if targets:
+            return np.stack(targets)
+        return np.zeros((0, 0 if self._last is None else len(self._last)))
 
     @property
     def done(self) -> bool:

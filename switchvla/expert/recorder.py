@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 
 from switchvla.config import AppConfig
 from switchvla.data.episode import EpisodeRecord
+from switchvla.expert.noise import ExecutionNoise, NoiseSettings
 from switchvla.expert.oracle import ScriptedExpert
 from switchvla.expert.solver import PlacoArmSolver
 from switchvla.sim.env import WorkstationEnv
@@ -23,11 +26,28 @@ class DemonstrationFailed(RuntimeError):
 
 
 def record_demonstration(
-    env: WorkstationEnv, config: AppConfig, task: TaskSpec, seed: int, solver: PlacoArmSolver
+    env: WorkstationEnv,
+    config: AppConfig,
+    task: TaskSpec,
+    seed: int,
+    solver: PlacoArmSolver,
+    noise: NoiseSettings | None = None,
 ) -> EpisodeRecord:
+    """One episode. With `noise` the executed commands are perturbed and the recorded action
+    is the expert's plan (`switchvla.expert.noise`); without, the executed command is recorded."""
     obs = env.reset(seed)
     expert = ScriptedExpert(config.robot, config.scene, solver, np.random.default_rng(seed))
     expert.start(task, obs)
+    perturb = None
+    if noise is not None and noise.sigma > 0:
+        arm = config.robot.arm_index(task.arm)
+        perturb = ExecutionNoise(
+            noise,
+            config.robot.arm_slice(arm),
+            config.robot.gripper_index(arm),
+            env.control_dt,
+            np.random.default_rng([seed, 1]),
+        )
     monitor = TaskMonitor(task, config.scene, config.criteria, env.sim.control_hz)
     arms = [arm.name for arm in config.robot.arms]
     frames: dict[str, list] = {k: [] for k in ("state", "action", "contact", "grip", "phase")}
@@ -45,8 +65,12 @@ def record_demonstration(
         frames["contact"].append(task.target in obs.gripper_contacts[task.arm])
         frames["grip"].append([bool(obs.gripper_contacts[a]) for a in arms])
         frames["phase"].append(int(monitor.phase))
-        obs = env.step(action)
-        frames["action"].append(env.target.copy())  # what was executed, after the filter
+        if perturb is None:
+            obs = env.step(action)
+            frames["action"].append(env.target.copy())  # what was executed, after the filter
+        else:
+            obs = env.step(perturb.perturb(action, expert.upcoming(perturb.fade_steps)))
+            frames["action"].append(action)  # the plan: the way back from the perturbed state
         rest = rest + 1 if expert.done else 0
         if rest >= REST_FRAMES:
             break
@@ -69,5 +93,11 @@ def record_demonstration(
         gripper_contact=np.asarray(frames["grip"], dtype=np.int8),
         phase=np.asarray(frames["phase"], dtype=np.int8),
         success=True,
-        extras={"arm": task.arm, "target": task.target, "task_id": task.id, "kind": task.kind},
+        extras={
+            "arm": task.arm,
+            "target": task.target,
+            "task_id": task.id,
+            "kind": task.kind,
+            **({} if noise is None else {"noise": asdict(noise)}),
+        },
     )

@@ -102,9 +102,12 @@ class TrainingData:
         build_cache: bool = True,
         progress: bool = True,
         rest_tolerance: float | None = 0.05,
+        c_pre_window: int = 4,
+        c_pre_flip: float = 0.1,
     ) -> None:
         """`rest_tolerance`: drop each episode's trailing frames back at its start pose
-        (`sampling.frames_before_rest`); None keeps every frame."""
+        (`sampling.frames_before_rest`); None keeps every frame. `c_pre_window`, `c_pre_flip`:
+        the previous contact of switch samples (`sampling` module docstring)."""
         self.reader = DatasetReader(root)
         self.config = config
         if self.reader.num_episodes == 0:
@@ -152,6 +155,8 @@ class TrainingData:
             config.chunk_size,
             p_cur,
             home_path_function(self.home_poses, self.tasks.names),
+            c_pre_window=c_pre_window,
+            c_pre_flip=c_pre_flip,
         )
         self.frames = None
         if config.observation == "rgb":

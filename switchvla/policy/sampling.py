@@ -4,7 +4,8 @@ One demonstration frame t of task l becomes one of three training samples:
 
 - with probability P_cur, **forward**: l_cur = l, l_pre ~ U(all tasks), c_pre ~ U{0, 1},
   target a_{t+1..t+K} (padded with the last action), b = 0;
-- otherwise l_cur ~ U(tasks \\ {l}), l_pre = l, c_pre = c_t, and
+- otherwise l_cur ~ U(tasks \\ {l}), l_pre = l, c_pre = the contact of a frame near t (below),
+  and
   - c_t = 1, **rollback**: target a_{t-1}, a_{t-2}, ..., a_{t-K} (padded with a_0), b = 1;
   - c_t = 0, **advance**: target the controller's minimum-jerk path from a_t to the home pose
     of l_cur, sampled at the control rate and padded with the home pose to K, b = 2.
@@ -20,6 +21,16 @@ action[1], ...] (length T + 1), the paper's a_k is `commands[k]`:
 
 The contact label c_t is the frame's `contact_state`; it is also the contact head's target in
 every branch.
+
+c_pre in the rollback and advance branches. Algorithm 1 sets c_pre = c_t there, and a trained
+contact head then copies c_pre whenever l_pre != l_cur (measured: accuracy 0.61 on such samples
+with c_pre flipped, 1.0 with it right). At run time c_pre is the policy's own previous
+prediction, so "in contact" became absorbing: after a rollback had put the object down the
+policy went on predicting contact and rollback. The contact a robot had a moment ago is the
+contact of a nearby frame in *either* direction: before a switch it moved forward (c_{t-d}), a
+rollback retraces the episode backwards (c_{t+d}). So c_pre is the contact at a frame drawn
+uniformly within `c_pre_window` frames of t, flipped with probability `c_pre_flip`: at every
+contact transition the head must read the images, not its input.
 """
 
 from __future__ import annotations
@@ -95,12 +106,19 @@ class SwitchSampler:
         p_cur: float,
         advance_path: AdvancePath,
         home_tolerance: float = 0.02,
+        c_pre_window: int = 4,
+        c_pre_flip: float = 0.1,
     ) -> None:
         if n_tasks < 1:
             raise ValueError("the sampler needs at least one task")
         if not 0.0 <= p_cur <= 1.0:
             raise ValueError(f"p_cur must be in [0, 1], got {p_cur}")
+        if c_pre_window < 0:
+            raise ValueError(f"c_pre_window must be >= 0 frames, got {c_pre_window}")
+        if not 0.0 <= c_pre_flip <= 1.0:
+            raise ValueError(f"c_pre_flip must be in [0, 1], got {c_pre_flip}")
         self.n_tasks, self.chunk_size, self.p_cur = n_tasks, chunk_size, float(p_cur)
+        self.c_pre_window, self.c_pre_flip = int(c_pre_window), float(c_pre_flip)
         self.advance_path = advance_path
         self.home_tolerance = float(home_tolerance)
 
@@ -133,8 +151,20 @@ class SwitchSampler:
                 return self._forward(rng, commands, t, task, c_t)
             actions = pad_path(path, goal, k)
         return SwitchSample(
-            l_pre=task, l_cur=l_cur, c_pre=c_t, behavior=behavior, contact=c_t, actions=actions
+            l_pre=task,
+            l_cur=l_cur,
+            c_pre=self._switch_c_pre(rng, contact, t),
+            behavior=behavior,
+            contact=c_t,
+            actions=actions,
         )
+
+    def _switch_c_pre(self, rng: np.random.Generator, contact: np.ndarray, t: int) -> int:
+        """The contact of a frame within `c_pre_window` of t, flipped with `c_pre_flip`."""
+        w = self.c_pre_window
+        near = int(np.clip(t + int(rng.integers(-w, w + 1)), 0, len(contact) - 1))
+        c_pre = int(contact[near])
+        return 1 - c_pre if rng.random() < self.c_pre_flip else c_pre
 
     def _forward(
         self, rng: np.random.Generator, commands: np.ndarray, t: int, task: int, c_t: int

@@ -92,7 +92,9 @@ language `{model.language}` |
 | budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
 lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then constant), EMA {train.ema_decay}, \
 {train.threads} torch thread(s) on a 2-core CPU, {hours:.2f} h |
-| sampler | P_cur {policy.p_cur}, loss weights {dict(policy.loss_weights)} |
+| sampler | P_cur {policy.p_cur}, switch-sample c_pre from a frame within \
+{policy.get("c_pre_window", 4)} frames, flipped with p {policy.get("c_pre_flip", 0.1)}, \
+loss weights {dict(policy.loss_weights)} |
 | held-out (last evaluation, step {int(metrics["step"])}) | action MSE (normalised) \
 {held("action_mse")} (forward {held("action_mse_forward")}, rollback \
 {held("action_mse_rollback")}, advance {held("action_mse_advance")}), contact accuracy \

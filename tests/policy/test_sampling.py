@@ -34,8 +34,16 @@ LIMITS = PathLimits(velocity=np.array([3.0, 3.0]), acceleration=np.array([10.0, 
 HOMES = HomePoses({"a": [0.0, 0.0], "b": [-2.0, 1.0], "c": [5.0, -1.0]}, LIMITS)
 
 
-def sampler(p_cur: float) -> SwitchSampler:
-    return SwitchSampler(len(TASKS), K, p_cur, home_path_function(HOMES, TASKS))
+def sampler(p_cur: float, c_pre_window: int = 0, c_pre_flip: float = 0.0) -> SwitchSampler:
+    """Algorithm 1's c_pre = c_t unless a window or flip is asked for."""
+    return SwitchSampler(
+        len(TASKS),
+        K,
+        p_cur,
+        home_path_function(HOMES, TASKS),
+        c_pre_window=c_pre_window,
+        c_pre_flip=c_pre_flip,
+    )
 
 
 def test_command_sequence_is_the_papers_a():
@@ -117,6 +125,34 @@ def test_branch_frequencies_follow_p_cur():
     behaviors = [s.sample(rng, COMMANDS, CONTACT, 5, 0).behavior for _ in range(2000)]
     assert np.mean(np.array(behaviors) == FORWARD) == pytest.approx(0.7, abs=0.04)
     assert set(behaviors) == {FORWARD, ROLLBACK}  # in contact: never advance
+
+
+def test_switch_c_pre_is_the_contact_of_a_nearby_frame_in_either_direction():
+    """Frame 4 is the first in contact: c_pre from frames 2..6 is 0 for 2 and 3, else 1."""
+    rng = np.random.default_rng(7)
+    s = sampler(0.0, c_pre_window=2)
+    c_pre = np.array([s.sample(rng, COMMANDS, CONTACT, 4, 1).c_pre for _ in range(3000)])
+    assert np.mean(c_pre) == pytest.approx(3 / 5, abs=0.03)
+    # frame 7 (released after 4..6): a rollback passing it saw contact one frame later
+    c_pre = np.array([s.sample(rng, COMMANDS, CONTACT, 7, 1).c_pre for _ in range(3000)])
+    assert np.mean(c_pre) == pytest.approx(2 / 5, abs=0.03)
+    # far from any transition the window changes nothing
+    assert all(s.sample(rng, COMMANDS, CONTACT, 1, 1).c_pre == 0 for _ in range(200))
+
+
+def test_switch_c_pre_is_flipped_with_c_pre_flip():
+    rng = np.random.default_rng(8)
+    s = sampler(0.0, c_pre_flip=0.25)
+    samples = [s.sample(rng, COMMANDS, CONTACT, 5, 1) for _ in range(4000)]
+    assert all(x.contact == 1 and x.behavior == ROLLBACK for x in samples)  # targets unchanged
+    assert np.mean([x.c_pre == 0 for x in samples]) == pytest.approx(0.25, abs=0.03)
+
+
+def test_bad_c_pre_settings_are_refused():
+    with pytest.raises(ValueError, match="c_pre_window"):
+        sampler(0.5, c_pre_window=-1)
+    with pytest.raises(ValueError, match="c_pre_flip"):
+        sampler(0.5, c_pre_flip=1.5)
 
 
 def test_single_task_is_always_forward():
