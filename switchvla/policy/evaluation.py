@@ -4,11 +4,17 @@ The held-out batches, the flow noise and the flow times are fixed (seeded), so s
 evaluations of one run differ only by the weights. Action error is the MSE of chunks sampled
 with the inference Euler steps against the targets, in normalised units (1.0 = predicting the
 mean), overall and per behavior.
+
+`contact_acc_switch_flipped` is the contact accuracy on the rollback and advance samples with
+the previous contact c_pre inverted (`contact_acc_switch` beside it, unflipped): a head that
+copies c_pre after a switch scores ~0.5 here while `contact_acc` stays near 1.0, and at run
+time, where c_pre is the policy's own last prediction, such a head never lets go of a contact.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
+from dataclasses import replace
 
 import torch
 
@@ -52,6 +58,17 @@ def evaluate(
             hits = (prediction.contact_probability >= 0.5).float() == targets.contact
             sums["contact_acc"] += float(hits.sum())
             counts["contact_acc"] += n
+        switch = targets.behavior != FORWARD
+        if prediction.contact_probability is not None and bool(switch.any()):
+            flipped = replace(inputs, c_pre=1.0 - inputs.c_pre)
+            contact_flipped, _ = model.predict_conditions(flipped)
+            for name, probability in (
+                ("contact_acc_switch", prediction.contact_probability),
+                ("contact_acc_switch_flipped", contact_flipped),
+            ):
+                hits = (probability[switch] >= 0.5).float() == targets.contact[switch]
+                sums[name] += float(hits.sum())
+                counts[name] += float(switch.sum())
         if prediction.behavior_probabilities is not None:
             hits = prediction.behavior_probabilities.argmax(-1) == targets.behavior
             sums["behavior_acc"] += float(hits.sum())

@@ -24,7 +24,11 @@ PLOTS = (
         ],
         True,
     ),
-    ("held-out accuracy", ["eval_contact_acc", "eval_behavior_acc"], False),
+    (
+        "held-out accuracy",
+        ["eval_contact_acc", "eval_behavior_acc", "eval_contact_acc_switch_flipped"],
+        False,
+    ),
     ("training throughput (samples/s)", ["samples_per_s"], False),
 )
 

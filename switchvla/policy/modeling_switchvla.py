@@ -314,27 +314,46 @@ class SwitchVLAModel(nn.Module):
         config = self.config
         batch = len(inputs.state)
         device = inputs.state.device
-        encoded = self.encode(inputs)
+        encoded, expert = self._cached_expert(inputs)
         if noise is None:
             shape = (batch, config.chunk_size, config.action_dim)
             noise = torch.randn(shape, generator=generator, device=device)
-        expert = CachedExpert(
-            self.language_model.decoder,
-            self.prefix_embeddings(encoded, inputs.state),
-            encoded.hidden,
-            encoded.mask,
-        )
 
         def velocity(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
             hidden = expert.actions(self.action_embeddings(x, t).to(encoded.hidden.dtype))
             return self.action_head(hidden).float()
 
         actions = euler_sample(velocity, noise.float(), num_steps or config.num_inference_steps)
-        contact, behavior = self.split_heads(self.condition_outputs(expert.prefix_hidden))
+        contact, behavior = self._conditions(expert)
         return Prediction(
-            actions=actions,
-            contact_probability=None if contact is None else torch.sigmoid(contact),
-            behavior_probabilities=None if behavior is None else behavior.softmax(-1),
+            actions=actions, contact_probability=contact, behavior_probabilities=behavior
+        )
+
+    @torch.no_grad()
+    def predict_conditions(
+        self, inputs: ModelInputs
+    ) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+        """Contact probability (B,) and behavior probabilities (B, 3) without the actions:
+        the condition tokens never attend to the action tokens."""
+        return self._conditions(self._cached_expert(inputs)[1])
+
+    def _cached_expert(self, inputs: ModelInputs) -> tuple[Encoded, CachedExpert]:
+        encoded = self.encode(inputs)
+        expert = CachedExpert(
+            self.language_model.decoder,
+            self.prefix_embeddings(encoded, inputs.state),
+            encoded.hidden,
+            encoded.mask,
+        )
+        return encoded, expert
+
+    def _conditions(
+        self, expert: CachedExpert
+    ) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+        contact, behavior = self.split_heads(self.condition_outputs(expert.prefix_hidden))
+        return (
+            None if contact is None else torch.sigmoid(contact),
+            None if behavior is None else behavior.softmax(-1),
         )
 
 

@@ -68,7 +68,7 @@ def model_card(run: Path, dest_name: str) -> str:
 
     def held(name: str) -> str:
         value = metrics.get(f"eval_{name}")
-        return "n/a" if value is None or value != value else f"{value:.3f}"
+        return f"{value:.3f}" if isinstance(value, float) and value == value else "n/a"
 
     samples = int(metrics.get("samples_seen", checkpoint.step * int(train.batch_size)))
     hours = metrics.get("elapsed_s", 0.0) / 3600.0
@@ -98,7 +98,8 @@ loss weights {dict(policy.loss_weights)} |
 | held-out (last evaluation, step {int(metrics["step"])}) | action MSE (normalised) \
 {held("action_mse")} (forward {held("action_mse_forward")}, rollback \
 {held("action_mse_rollback")}, advance {held("action_mse_advance")}), contact accuracy \
-{held("contact_acc")}, behavior accuracy {held("behavior_acc")} |
+{held("contact_acc")} (switch samples with c_pre flipped {held("contact_acc_switch_flipped")}), \
+behavior accuracy {held("behavior_acc")} |
 | inference | {inference} |
 
 Curves: `metrics.csv`, `metrics.png`; the resolved training config: `config.yaml`.

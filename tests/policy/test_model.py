@@ -92,6 +92,15 @@ def test_condition_heads_do_not_see_the_noisy_actions(tiny_config, encoder):
     torch.testing.assert_close(heads_a, heads_b)
 
 
+def test_predict_conditions_equals_the_heads_of_a_full_sample(tiny_config, encoder):
+    model = SwitchVLAModel(tiny_config).eval()
+    inputs, _ = inputs_for(tiny_config, encoder)
+    full = model.sample(inputs, num_steps=2)
+    contact, behavior = model.predict_conditions(inputs)
+    torch.testing.assert_close(contact, full.contact_probability)
+    torch.testing.assert_close(behavior, full.behavior_probabilities)
+
+
 def test_condition_changes_the_prediction(tiny_config, encoder):
     model = SwitchVLAModel(tiny_config).eval()
     inputs, _ = inputs_for(tiny_config, encoder)

@@ -70,7 +70,12 @@ def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path):
     with open(resumed / "metrics.csv") as handle:
         rows = list(csv.DictReader(handle))
     assert [float(r["step"]) for r in rows] == [2.0, 4.0, 6.0]
-    assert {"eval_action_mse", "eval_contact_acc", "eval_behavior_acc"} <= set(rows[0])
+    assert {
+        "eval_action_mse",
+        "eval_contact_acc",
+        "eval_behavior_acc",
+        "eval_contact_acc_switch_flipped",
+    } <= set(rows[0])
     with pytest.raises(SystemExit, match=r"other \['policy'\]"):
         main(command(dataset_dir, resumed, 8, "policy=vla_base_contact"))
 
