@@ -8,9 +8,11 @@ still. With noise, the *executed* command is the plan plus a smooth random offse
 frame then pairs an off-plan observation with the command that leads back to the plan.
 
 The offset is an Ornstein-Uhlenbeck process per joint of the task's arm (stationary standard
-deviation `sigma` rad, correlation time `tau` s). It fades to zero over `fade_s` before and
-after every gripper change of the plan, so grasps and releases happen on the plan and the
-demonstration still succeeds.
+deviation `sigma` rad, correlation time `tau` s). It acts only while the plan holds the gripper
+fully open, and fades to zero over `fade_s` before and after every gripper change, so grasps
+and releases happen on the plan and the demonstration still succeeds. (With noise while
+holding, 21 of 33 coke-bottle demonstrations failed as misplacements: the tall bottle tilts
+in the fingers when the arm is shaken.)
 """
 
 from __future__ import annotations
@@ -43,10 +45,14 @@ class ExecutionNoise:
         settings: NoiseSettings,
         joints: slice,
         gripper: int,
+        gripper_open: float,
         dt: float,
         rng: np.random.Generator,
     ) -> None:
+        """`joints`: the arm's slice of the command; `gripper`: its gripper's index, fully open
+        at `gripper_open`."""
         self.settings, self.joints, self.gripper, self.rng = settings, joints, gripper, rng
+        self.gripper_open = float(gripper_open)
         self.decay = float(np.exp(-dt / settings.tau))
         self.fade_steps = max(1, int(round(settings.fade_s / dt)))
         n = joints.stop - joints.start
@@ -55,7 +61,7 @@ class ExecutionNoise:
         self.last_gripper: float | None = None
 
     def gate(self, current: float, upcoming: np.ndarray) -> float:
-        """1 away from gripper changes, ramping linearly to 0 at one."""
+        """1 away from gripper changes, ramping linearly to 0 at one; 0 unless fully open."""
         if self.last_gripper is not None and abs(current - self.last_gripper) > 1e-4:
             self.since_change = 0
         else:
@@ -63,6 +69,8 @@ class ExecutionNoise:
         self.last_gripper = current
         changes = np.flatnonzero(np.abs(np.asarray(upcoming) - current) > 1e-4)
         until = int(changes[0]) + 1 if len(changes) else self.fade_steps
+        if current < self.gripper_open - 1e-3:
+            return 0.0
         return float(min(self.since_change, until, self.fade_steps) / self.fade_steps)
 
     def perturb(self, command: np.ndarray, upcoming: np.ndarray) -> np.ndarray:

@@ -45,6 +45,7 @@ def record_demonstration(
             noise,
             config.robot.arm_slice(arm),
             config.robot.gripper_index(arm),
+            config.robot.home_gripper,
             env.control_dt,
             np.random.default_rng([seed, 1]),
         )

@@ -10,7 +10,7 @@ ARM, GRIPPER = slice(0, 7), 7
 
 
 def noise(sigma=0.02, fade_s=1.0, seed=0) -> ExecutionNoise:
-    return ExecutionNoise(NoiseSettings(sigma, 0.7, fade_s), ARM, GRIPPER, DT,
+    return ExecutionNoise(NoiseSettings(sigma, 0.7, fade_s), ARM, GRIPPER, 0.04, DT,
                           np.random.default_rng(seed))
 
 
@@ -31,7 +31,7 @@ def test_offsets_have_the_stationary_std_and_leave_the_gripper_alone():
     assert lag1 == pytest.approx(np.exp(-DT / 0.7), abs=0.03)  # smooth (OU), not white
 
 
-def test_noise_fades_out_before_a_gripper_change_and_back_in_after_it():
+def test_noise_fades_out_before_a_gripper_change_and_acts_only_while_open():
     n = noise()
     fade = n.fade_steps  # 15 steps at 15 Hz
     plan = open_plan(3 * fade)
@@ -42,7 +42,13 @@ def test_noise_fades_out_before_a_gripper_change_and_back_in_after_it():
     size = np.array(size)
     assert size[fade] == 0.0  # on the plan at the change
     assert size[fade - 1] < size[0]  # ramping down before it
-    assert size[fade + 1 : fade + 3].max() < 0.5 * size[2 * fade :].max()  # ramping up after
+    assert size[fade:].max() == 0.0  # and none while the gripper is closed
+    plan[2 * fade :, GRIPPER] = 0.04  # it opens again
+    n = noise(seed=1)
+    size = np.array([np.abs(n.perturb(plan[t], plan[t + 1 :]) - plan[t]).max()
+                     for t in range(len(plan))])
+    assert size[2 * fade] == 0.0
+    assert size[2 * fade + 1 : 2 * fade + 3].max() < 0.5 * size[: fade // 2].max()  # ramping up
 
 
 def test_zero_sigma_is_the_plan_and_bad_settings_are_refused():
