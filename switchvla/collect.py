@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--noise-sigma", type=float, default=0.0,
                         help="rad: perturb executed arm commands by this much (0: off; DART)")
     parser.add_argument("--noise-tau", type=float, default=0.7, help="s: noise correlation time")
-    parser.add_argument("--noise-fade", type=float, default=1.0,
+    parser.add_argument("--noise-fade", type=float, default=2.0,
                         help="s: noise fades to 0 this long around each gripper change")
     parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. sim.image_height=96")
     args = parser.parse_args(argv)

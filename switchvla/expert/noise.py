@@ -10,9 +10,10 @@ frame then pairs an off-plan observation with the command that leads back to the
 The offset is an Ornstein-Uhlenbeck process per joint of the task's arm (stationary standard
 deviation `sigma` rad, correlation time `tau` s). It acts only while the plan holds the gripper
 fully open, and fades to zero over `fade_s` before and after every gripper change, so grasps
-and releases happen on the plan and the demonstration still succeeds. (With noise while
-holding, 21 of 33 coke-bottle demonstrations failed as misplacements: the tall bottle tilts
-in the fingers when the arm is shaken.)
+and releases happen on the plan and the demonstration still succeeds. The fingers clear a
+coke bottle by ~7 mm a side on the way down: with a 1 s fade 21 of 33 coke demonstrations
+failed (the open fingers knocked the bottle over during the descent), with 2 s 10 of 10
+succeeded.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import numpy as np
 class NoiseSettings:
     sigma: float = 0.02  # rad, stationary std of each joint's offset
     tau: float = 0.7  # s, correlation time
-    fade_s: float = 1.0  # s, ramp to zero around gripper changes
+    fade_s: float = 2.0  # s, ramp to zero around gripper changes
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.sigma) and self.sigma >= 0):
