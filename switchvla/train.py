@@ -274,8 +274,9 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             limits,
             p_cur=float(policy_raw["p_cur"]),
             rest_tolerance=policy_raw.get("rest_tolerance"),
-            c_pre_window=int(policy_raw.get("c_pre_window", 4)),
-            c_pre_flip=float(policy_raw.get("c_pre_flip", 0.1)),
+            # absent (older configs): Algorithm 1's c_pre = c_t
+            c_pre_window=int(policy_raw.get("c_pre_window", 0)),
+            c_pre_flip=float(policy_raw.get("c_pre_flip", 0.0)),
             holdout_fraction=settings.holdout_fraction,
             split_seed=settings.split_seed,
             cache_dir=run_dir / "cache",

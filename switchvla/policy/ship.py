@@ -43,11 +43,51 @@ def dataset_summary(dataset: str | None) -> str:
     if not info.is_file():
         return f"`{dataset}`"
     meta = json.loads(info.read_text())
+    noise = collection_noise(Path(dataset))
+    noisy = (
+        f", executed with DART noise (sigma {noise['sigma']} rad, tau {noise['tau']} s, "
+        f"fade {noise['fade_s']} s; the plan is recorded)"
+        if noise
+        else ""
+    )
     return (
         f"`{dataset}`: {meta.get('total_episodes')} scripted-expert demonstrations, "
         f"{meta.get('total_frames')} frames at {meta.get('fps')} Hz, "
-        f"{meta.get('total_tasks')} tasks (no switch-specific data)"
+        f"{meta.get('total_tasks')} tasks (no switch-specific data){noisy}"
     )
+
+
+def collection_noise(dataset: Path) -> dict | None:
+    """The execution noise the dataset was collected with (its first episode's), if any."""
+    from switchvla.data.lerobot_reader import DatasetReader
+
+    episodes = DatasetReader(dataset).episodes
+    return episodes[0].extras.get("noise") if episodes else None
+
+
+def collect_command(scene: str, dataset: str) -> str:
+    noise = collection_noise(Path(dataset)) if (Path(dataset) / "meta").is_dir() else None
+    flags = (
+        f" --noise-sigma {noise['sigma']} --noise-tau {noise['tau']} --noise-fade {noise['fade_s']}"
+        if noise
+        else ""
+    )
+    return (
+        f"python -m switchvla.collect --scene {scene} --episodes-per-task 50 --out {dataset} "
+        f"--workers 2{flags}"
+    )
+
+
+def sampler_summary(policy) -> str:
+    if float(policy.p_cur) >= 1.0:
+        return f"P_cur {policy.p_cur} (forward samples only)"
+    window, flip = policy.get("c_pre_window"), policy.get("c_pre_flip")
+    c_pre = (
+        "c_pre = c_t in switch samples (Algorithm 1)"
+        if window is None
+        else f"switch-sample c_pre from a frame within {window} frames, flipped with p {flip}"
+    )
+    return f"P_cur {policy.p_cur}, {c_pre}, loss weights {dict(policy.loss_weights)}"
 
 
 def model_card(run: Path, dest_name: str) -> str:
@@ -76,7 +116,7 @@ def model_card(run: Path, dest_name: str) -> str:
     inference = ", ".join(f"{k} {v}" for k, v in checkpoint.inference.items())
     command = (
         f"python -m switchvla.train scene={checkpoint.scene} policy={policy.name} "
-        f"dataset={config.dataset} train={train.name}"
+        f"dataset={config.dataset} train={train.name} train.steps={checkpoint.step}"
     )
     return f"""# `{dest_name}` — {policy.name} on {checkpoint.scene}
 
@@ -92,9 +132,7 @@ language `{model.language}` |
 | budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
 lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then constant), EMA {train.ema_decay}, \
 {train.threads} torch thread(s) on a 2-core CPU, {hours:.2f} h |
-| sampler | P_cur {policy.p_cur}, switch-sample c_pre from a frame within \
-{policy.get("c_pre_window", 4)} frames, flipped with p {policy.get("c_pre_flip", 0.1)}, \
-loss weights {dict(policy.loss_weights)} |
+| sampler | {sampler_summary(policy)} |
 | held-out (last evaluation, step {int(metrics["step"])}) | action MSE (normalised) \
 {held("action_mse")} (forward {held("action_mse_forward")}, rollback \
 {held("action_mse_rollback")}, advance {held("action_mse_advance")}), contact accuracy \
@@ -104,8 +142,7 @@ behavior accuracy {held("behavior_acc")} |
 
 Curves: `metrics.csv`, `metrics.png`; the resolved training config: `config.yaml`.
 
-Reproduce (the dataset first: `python -m switchvla.collect --scene {checkpoint.scene} \
---episodes-per-task 50 --out {config.dataset} --workers 2`):
+Reproduce (the dataset first: `{collect_command(checkpoint.scene, config.dataset)}`):
 
     {command}
 
