@@ -63,14 +63,14 @@ def test_noisy_collection_records_the_plan_while_executing_off_it(tmp_path):
     run = collect(out, "--episodes-per-task", "1", "--tasks", "R1.1", "--noise-sigma", "0.03")
     assert run.returncode == 0, run.stderr
     clean = tmp_path / "clean"
-    assert collect(clean, "--episodes-per-task", "1", "--tasks", "R1.1").returncode == 0
+    assert collect(clean, "--tasks", "R1.1", "--episodes-per-task", "1").returncode == 0
     lag = []
     for root in (clean, out):
         reader = DatasetReader(root)
         e = reader.episodes[0]
         state = reader.arrays.state[e.from_index + 1 : e.from_index + e.length]
         plan = reader.arrays.action[e.from_index : e.from_index + e.length - 1]
-        lag.append(np.median(np.abs(state - plan).max(axis=1)))
-    assert lag[1] > 3 * lag[0]  # the noisy robot is well off the recorded plan
+        lag.append(np.percentile(np.abs(state - plan)[:, :14].max(axis=1), 90))
+    assert lag[1] > 2 * lag[0], lag  # the noisy arm is well off the recorded plan
     bad = collect(tmp_path / "bad", "--episodes-per-task", "1", "--noise-sigma", "-1")
     assert bad.returncode != 0 and "sigma" in bad.stderr

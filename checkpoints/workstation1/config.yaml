@@ -439,6 +439,8 @@ policy:
   use_behavior: true
   p_cur: 0.5
   rest_tolerance: 0.05
+  c_pre_window: 4
+  c_pre_flip: 0.1
   loss_weights:
     action: 1.0
     contact: 0.01
@@ -456,7 +458,7 @@ policy:
     seed: 0
 train:
   name: cpu_full
-  steps: 6000
+  steps: 5000
   batch_size: 32
   lr: 0.001
   weight_decay: 0.0001
@@ -475,5 +477,5 @@ train:
   eval_every: 250
   eval_samples: 256
   checkpoint_every: 100
-  run_dir: null
-dataset: data/ws1
+  run_dir: outputs/train/workstation1-switchvla-dart
+dataset: data/ws1-dart
