@@ -3,9 +3,9 @@
 Demonstrations that always sit exactly on the plan never show a policy what to do when it is
 a few centimetres off, and a learned policy always is: measured on workstation1, the first
 trained policy descended on the lemon 3.5 cm off to the side, bumped it and closed on air,
-then stood still. With noise, the *executed* command is the plan plus a smooth random offset, the robot
-(and every camera) sees the perturbed state, and the *recorded* action stays the plan: each
-frame then pairs an off-plan observation with the command that leads back to the plan.
+then stood still. With noise, the *executed* command is the plan plus a smooth random offset,
+the robot (and every camera) sees the perturbed state, and the *recorded* action stays the
+plan: each frame then pairs an off-plan observation with the command that leads back to the plan.
 
 The offset is an Ornstein-Uhlenbeck process per joint of the task's arm (stationary standard
 deviation `sigma` rad, correlation time `tau` s). It acts only while the plan holds the gripper
