@@ -36,14 +36,13 @@ def last_metrics(path: Path) -> dict[str, float]:
     return {key: float(value) for key, value in rows[-1].items() if value not in ("", None)}
 
 
-def dataset_summary(dataset: str | None) -> str:
+def dataset_summary(dataset: str | None, noise: dict | None) -> str:
     if not dataset:
         return "unknown"
     info = Path(dataset) / "meta" / "info.json"
     if not info.is_file():
         return f"`{dataset}`"
     meta = json.loads(info.read_text())
-    noise = collection_noise(Path(dataset))
     noisy = (
         f", executed with DART noise (sigma {noise['sigma']} rad, tau {noise['tau']} s, "
         f"fade {noise['fade_s']} s; the plan is recorded)"
@@ -57,16 +56,17 @@ def dataset_summary(dataset: str | None) -> str:
     )
 
 
-def collection_noise(dataset: Path) -> dict | None:
+def collection_noise(dataset: str | None) -> dict | None:
     """The execution noise the dataset was collected with (its first episode's), if any."""
+    if not dataset or not (Path(dataset) / "meta").is_dir():
+        return None
     from switchvla.data.lerobot_reader import DatasetReader
 
     episodes = DatasetReader(dataset).episodes
     return episodes[0].extras.get("noise") if episodes else None
 
 
-def collect_command(scene: str, dataset: str) -> str:
-    noise = collection_noise(Path(dataset)) if (Path(dataset) / "meta").is_dir() else None
+def collect_command(scene: str, dataset: str, noise: dict | None) -> str:
     flags = (
         f" --noise-sigma {noise['sigma']} --noise-tau {noise['tau']} --noise-fade {noise['fade_s']}"
         if noise
@@ -95,6 +95,7 @@ def model_card(run: Path, dest_name: str) -> str:
     config = OmegaConf.load(run / "config.yaml")
     train, policy = config.train, config.policy
     metrics = last_metrics(run / "metrics.csv")
+    noise = collection_noise(config.dataset)
     model = checkpoint.model_config
     from switchvla.policy.modeling_switchvla import SwitchVLAModel, count_parameters
 
@@ -128,7 +129,7 @@ def model_card(run: Path, dest_name: str) -> str:
 | model | preset `{model.preset}`, {params:,} parameters, observation `{model.observation}` \
 ({", ".join(model.cameras)} at {model.image_size}x{model.image_size}), K = {model.chunk_size}, \
 language `{model.language}` |
-| data | {dataset_summary(config.dataset)} |
+| data | {dataset_summary(config.dataset, noise)} |
 | budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
 lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then constant), EMA {train.ema_decay}, \
 {train.threads} torch thread(s) on a 2-core CPU, {hours:.2f} h |
@@ -142,7 +143,7 @@ behavior accuracy {held("behavior_acc")} |
 
 Curves: `metrics.csv`, `metrics.png`; the resolved training config: `config.yaml`.
 
-Reproduce (the dataset first: `{collect_command(checkpoint.scene, config.dataset)}`):
+Reproduce (the dataset first: `{collect_command(checkpoint.scene, config.dataset, noise)}`):
 
     {command}
 
