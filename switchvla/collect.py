@@ -61,8 +61,11 @@ def _record(job: tuple[str, int]):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m switchvla.collect", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m switchvla.collect",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--scene", default="workstation1", help=f"one of {group_choices('scene')}")
     parser.add_argument("--episodes-per-task", type=int, default=50)
     parser.add_argument("--tasks", nargs="*", default=None, help="task names or ids (default: all)")
@@ -70,11 +73,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed-base", type=int, default=0)
     parser.add_argument("--max-failures", type=int, default=20, help="per task, before giving up")
     parser.add_argument("--workers", type=int, default=1, help="parallel simulator processes")
-    parser.add_argument("--noise-sigma", type=float, default=0.0,
-                        help="rad: perturb executed arm commands by this much (0: off; DART)")
+    parser.add_argument(
+        "--noise-sigma",
+        type=float,
+        default=0.0,
+        help="rad: perturb executed arm commands by this much (0: off; DART)",
+    )
     parser.add_argument("--noise-tau", type=float, default=0.7, help="s: noise correlation time")
-    parser.add_argument("--noise-fade", type=float, default=2.0,
-                        help="s: noise fades to 0 this long around each gripper change")
+    parser.add_argument(
+        "--noise-fade",
+        type=float,
+        default=2.0,
+        help="s: noise fades to 0 this long around each gripper change",
+    )
     parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. sim.image_height=96")
     args = parser.parse_args(argv)
     if args.scene not in group_choices("scene"):
@@ -175,9 +186,15 @@ def main(argv: list[str] | None = None) -> int:
                     raise RuntimeError(f"{task_name}: more than {args.max_failures} failed seeds")
             else:
                 if writer is None:
-                    writer = DatasetWriter(args.out, DatasetSpec.for_episode(
-                        episode, config.robot.command_names, robot_type=config.robot.name,
-                        arm_names=tuple(a.name for a in config.robot.arms)))
+                    writer = DatasetWriter(
+                        args.out,
+                        DatasetSpec.for_episode(
+                            episode,
+                            config.robot.command_names,
+                            robot_type=config.robot.name,
+                            arm_names=tuple(a.name for a in config.robot.arms),
+                        ),
+                    )
                 writer.write_episode(episode)
                 collected[task_name] += 1
                 progress.update(1)

@@ -159,7 +159,7 @@ class ScenarioJudge:
         if switch.trigger == "early":
             if monitor.phase != Phase.PRE_CONTACT:
                 return False
-            distance = self._distance_to_target(obs)
+            distance = self.distance_to_target(obs)
             if self._start_distance is None:
                 self._start_distance = distance
                 return False
@@ -171,7 +171,8 @@ class ScenarioJudge:
             )
         return self._success_frames >= self.criteria.late_hold_frames  # late
 
-    def _distance_to_target(self, obs: Observation) -> float:
+    def distance_to_target(self, obs: Observation) -> float:
+        """Acting TCP to the current task's target (its handle for a door), in metres."""
         task = self.current_task
         tcp = self.tcp_position(obs, task.arm)
         if task.kind == "slide_open":
@@ -185,6 +186,13 @@ class ScenarioJudge:
             )
             return float(np.linalg.norm(tcp - handle))
         return float(np.linalg.norm(tcp - obs.object_poses[task.target][:3]))
+
+    def target_displacement(self, obs: Observation) -> float | None:
+        """How far the current task's target has moved since the task began, in metres (None
+        before the judge has seen its first observation of the task)."""
+        if self._monitor.origin is None:
+            return None
+        return self._displacement(obs, self._monitor)
 
     @staticmethod
     def _displacement(obs: Observation, monitor: TaskMonitor) -> float:

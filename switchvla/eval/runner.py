@@ -24,6 +24,11 @@ class StepLog:
     filter_active: list[str]
     filter_moved: float
     policy_ms: float
+    # Where the current task stands, to read a failure off the log (a grasp that closed 2 cm
+    # from the object; an object that never rose): acting TCP to target, and how far the
+    # target has moved since the task began.
+    target_distance_m: float | None = None
+    target_displacement_m: float | None = None
 
 
 @dataclass
@@ -86,6 +91,8 @@ def run_trial(
             filter_active=list(getattr(report, "active", []) or []),
             filter_moved=float(getattr(report, "moved", 0.0) or 0.0),
             policy_ms=float(out.timing_ms.get("step", 0.0)),
+            target_distance_m=judge.distance_to_target(obs),
+            target_displacement_m=judge.target_displacement(obs),
         )
         trial.log.append(entry)
         if on_step is not None:

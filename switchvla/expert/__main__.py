@@ -16,8 +16,11 @@ from switchvla.config import group_choices, load_config
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m switchvla.expert", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m switchvla.expert",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--scene", default="workstation1", help=f"one of {group_choices('scene')}")
     parser.add_argument("--trials", type=int, default=20, help="trials per task and per case")
     parser.add_argument("--workers", type=int, default=2)
@@ -58,8 +61,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        print(f"expert on {args.scene}: single min {result['success_single_min']:.2f}, "
-              f"switch min {result['success_switch_min']:.2f}; by case {summary['success']}")
+        print(
+            f"expert on {args.scene}: single min {result['success_single_min']:.2f}, "
+            f"switch min {result['success_switch_min']:.2f}; by case {summary['success']}"
+        )
         worst = sorted(pairs.items(), key=lambda kv: kv[1])[:5]
         print("weakest pairs:", worst)
     return 0

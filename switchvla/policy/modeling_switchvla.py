@@ -347,9 +347,7 @@ class SwitchVLAModel(nn.Module):
         )
         return encoded, expert
 
-    def _conditions(
-        self, expert: CachedExpert
-    ) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+    def _conditions(self, expert: CachedExpert) -> tuple[torch.Tensor | None, torch.Tensor | None]:
         contact, behavior = self.split_heads(self.condition_outputs(expert.prefix_hidden))
         return (
             None if contact is None else torch.sigmoid(contact),

@@ -130,3 +130,15 @@ def test_long_sequences_accumulate_per_length_with_early_failures_counted():
     summary = summarize([record([True, True, True], True), record([False], False)])
     assert summary["long"]["LR1"] == {"length_2": 0.5, "length_3": 0.5, "length_4": 0.5}
     assert summary["trials"] == 2 and summary["failures"] == {"halt": 1}
+
+
+def test_the_judge_reads_target_distance_and_displacement_for_the_step_log():
+    tcp_above = np.array([*LEMON.region.center, H + LEMON.half_height + 0.10])
+    scenario = Scenario("lemon", ("lemon_to_plate",), ())
+    judge = ScenarioJudge(scenario, WS1.tasks, WS1.scene, WS1.criteria, lambda obs, arm: tcp_above)
+    frames = lift_lemon(0)
+    assert judge.target_displacement(frames[0]) is None  # nothing seen yet
+    assert np.isclose(judge.distance_to_target(frames[0]), 0.10)
+    judge.update(frames[0])
+    assert np.isclose(judge.target_displacement(frames[-1]), 0.05)
+    assert np.isclose(judge.distance_to_target(frames[-1]), 0.05)

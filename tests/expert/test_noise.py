@@ -10,8 +10,9 @@ ARM, GRIPPER = slice(0, 7), 7
 
 
 def noise(sigma=0.02, fade_s=1.0, seed=0) -> ExecutionNoise:
-    return ExecutionNoise(NoiseSettings(sigma, 0.7, fade_s), ARM, GRIPPER, 0.04, DT,
-                          np.random.default_rng(seed))
+    return ExecutionNoise(
+        NoiseSettings(sigma, 0.7, fade_s), ARM, GRIPPER, 0.04, DT, np.random.default_rng(seed)
+    )
 
 
 def open_plan(n: int) -> np.ndarray:
@@ -45,8 +46,9 @@ def test_noise_fades_out_before_a_gripper_change_and_acts_only_while_open():
     assert size[fade:].max() == 0.0  # and none while the gripper is closed
     plan[2 * fade :, GRIPPER] = 0.04  # it opens again
     n = noise(seed=1)
-    size = np.array([np.abs(n.perturb(plan[t], plan[t + 1 :]) - plan[t]).max()
-                     for t in range(len(plan))])
+    size = np.array(
+        [np.abs(n.perturb(plan[t], plan[t + 1 :]) - plan[t]).max() for t in range(len(plan))]
+    )
     assert size[2 * fade] == 0.0
     assert size[2 * fade + 1 : 2 * fade + 3].max() < 0.5 * size[: fade // 2].max()  # ramping up
 
