@@ -1,8 +1,9 @@
-"""The shipped default checkpoint: its card's claims hold, and it drives the robot closed loop.
+"""The shipped default checkpoints (one per workstation): their cards' claims hold, and each
+drives its robot closed loop.
 
-The closed-loop check is short (a few seconds of one task): the policy must start the task
-under its first instruction (forward, the acting gripper moving towards its object), and the
-filter must have executed nothing unsafe with no collision recorded by MuJoCo.
+The closed-loop check is short (a few seconds of the scene's first task): the policy must
+start the task under its first instruction (forward, the acting gripper moving towards its
+object), and the filter must have executed nothing unsafe with no collision recorded by MuJoCo.
 """
 
 from __future__ import annotations
@@ -21,13 +22,15 @@ from switchvla.policy.loading import load_policy
 from switchvla.sim.env import WorkstationEnv
 
 ROOT = Path(__file__).resolve().parents[2]
-SHIPPED = ROOT / "checkpoints" / "workstation1"
+SCENES = ("workstation1", "workstation2")
 
 
-def test_the_shipped_checkpoint_has_its_card_and_held_out_curves():
+@pytest.mark.parametrize("scene", SCENES)
+def test_the_shipped_checkpoint_has_its_card_and_held_out_curves(scene):
+    shipped = ROOT / "checkpoints" / scene
     for name in ("policy.pt", "MODEL_CARD.md", "config.yaml", "metrics.csv", "metrics.png"):
-        assert (SHIPPED / name).is_file(), name
-    with (SHIPPED / "metrics.csv").open() as file:
+        assert (shipped / name).is_file(), name
+    with (shipped / "metrics.csv").open() as file:
         rows = list(csv.DictReader(file))
     first, last = rows[0], rows[-1]
     assert float(last["eval_action_mse"]) < float(first["eval_action_mse"])
@@ -36,12 +39,13 @@ def test_the_shipped_checkpoint_has_its_card_and_held_out_curves():
 
 
 @pytest.mark.slow
-def test_the_shipped_checkpoint_starts_its_task_safely():
-    config = load_config(["scene=workstation1", "criteria.stage_timeout_s=5"])
+@pytest.mark.parametrize("scene", SCENES)
+def test_the_shipped_checkpoint_starts_its_task_safely(scene):
+    config = load_config([f"scene={scene}", "criteria.stage_timeout_s=5"])
     env = WorkstationEnv.from_config(config)
-    policy = load_policy(SHIPPED, config, device="cpu")
+    policy = load_policy(ROOT / "checkpoints" / scene, config, device="cpu")
     scenario = parse_scenario(
-        {"tasks": ["lemon_to_plate"], "switches": []}, config.tasks, name="short"
+        {"tasks": [config.tasks[0].name], "switches": []}, config.tasks, name="short"
     )
     task = scenario.resolve(config.tasks)[0]
     locate = tcp_locator(env)
@@ -54,4 +58,4 @@ def test_the_shipped_checkpoint_starts_its_task_safely():
     assert trial.unsafe_commands_executed == 0 and trial.collisions == 0
     first_second = [BEHAVIORS[step.behavior] for step in trial.log[:15]]
     assert first_second.count("forward") >= 12, first_second
-    assert after < before - 0.05, (before, after)  # moved at least 5 cm towards the lemon
+    assert after < before - 0.05, (before, after)  # moved at least 5 cm towards its object
