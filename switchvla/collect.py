@@ -4,7 +4,9 @@ Records scripted demonstrations of every task of a scene into a LeRobot v3 datas
 episode is written atomically; re-running the same command skips the episodes already there,
 so a killed collection resumes without duplicates. Seeds are `--seed-base + k`; a seed the
 expert fails on is logged and skipped. `--noise-sigma` perturbs the executed commands and
-records the plan (DART; `switchvla/expert/noise.py`). Per-task home poses (the mean first
+records the plan (DART; `switchvla/expert/noise.py`). `--prelude-fraction p` starts a fraction p
+of the demonstrations where another task left the scene (the expert performs that task first,
+unrecorded; `choose_prelude` in `switchvla/expert/recorder.py`). Per-task home poses (the mean first
 action of each task's demonstrations) are stored with the dataset.
 """
 
@@ -29,31 +31,43 @@ log = logging.getLogger("switchvla.collect")
 _WORKER: dict = {}
 
 
-def _init_worker(overrides: list[str], noise=None) -> None:
+def _init_worker(overrides: list[str], noise=None, prelude_fraction: float = 0.0) -> None:
     exit_with_parent()
     from switchvla.expert.solver import PlacoArmSolver
     from switchvla.sim.env import WorkstationEnv
 
     config = load_config(overrides)
     env = WorkstationEnv.from_config(config)
-    _WORKER.update(config=config, env=env, solver=PlacoArmSolver(env.kinematics), noise=noise)
+    _WORKER.update(
+        config=config,
+        env=env,
+        solver=PlacoArmSolver(env.kinematics),
+        noise=noise,
+        prelude_fraction=prelude_fraction,
+    )
 
 
 def _record(job: tuple[str, int]):
     from switchvla.expert.motion import UnreachableError
-    from switchvla.expert.recorder import DemonstrationFailed, record_demonstration
+    from switchvla.expert.recorder import (
+        DemonstrationFailed,
+        choose_prelude,
+        record_demonstration,
+    )
     from switchvla.tasks.spec import find_task
 
     task_name, seed = job
     config = _WORKER["config"]
+    task = find_task(config.tasks, task_name)
     try:
         episode = record_demonstration(
             _WORKER["env"],
             config,
-            find_task(config.tasks, task_name),
+            task,
             seed,
             _WORKER["solver"],
             noise=_WORKER["noise"],
+            prelude=choose_prelude(task, config.tasks, seed, _WORKER["prelude_fraction"]),
         )
         return job, episode, None
     except (DemonstrationFailed, UnreachableError) as error:
@@ -86,12 +100,20 @@ def main(argv: list[str] | None = None) -> int:
         default=2.0,
         help="s: noise fades to 0 this long around each gripper change",
     )
+    parser.add_argument(
+        "--prelude-fraction",
+        type=float,
+        default=0.0,
+        help="start this fraction of demonstrations after another task, done unrecorded",
+    )
     parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. sim.image_height=96")
     args = parser.parse_args(argv)
     if args.scene not in group_choices("scene"):
         parser.error(f"unknown scene {args.scene!r}; valid: {group_choices('scene')}")
     if args.episodes_per_task < 1 or args.workers < 1:
         parser.error("--episodes-per-task and --workers must be at least 1")
+    if not 0.0 <= args.prelude_fraction <= 1.0:
+        parser.error(f"--prelude-fraction must be in [0, 1], got {args.prelude_fraction}")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     from switchvla.expert.noise import NoiseSettings
 
@@ -153,10 +175,13 @@ def main(argv: list[str] | None = None) -> int:
     executor = None
     if args.workers > 1:
         executor = ProcessPoolExecutor(
-            args.workers, mp_context=context, initializer=_init_worker, initargs=(overrides, noise)
+            args.workers,
+            mp_context=context,
+            initializer=_init_worker,
+            initargs=(overrides, noise, args.prelude_fraction),
         )
     else:
-        _init_worker(overrides, noise)
+        _init_worker(overrides, noise, args.prelude_fraction)
     futures: set = set()
     ready: list = []
 

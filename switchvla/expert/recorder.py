@@ -1,4 +1,6 @@
-"""Recording one demonstration: the expert performs one task from reset to rest at home."""
+"""Recording one demonstration: the expert performs one task from reset to rest at home,
+optionally after performing another task unrecorded (a prelude), so that the demonstration
+starts where that task left the scene."""
 
 from __future__ import annotations
 
@@ -25,6 +27,50 @@ class DemonstrationFailed(RuntimeError):
     """The expert did not complete the task for this seed (the collector moves on)."""
 
 
+def choose_prelude(
+    task: TaskSpec, tasks: tuple[TaskSpec, ...] | list[TaskSpec], seed: int, fraction: float
+) -> TaskSpec | None:
+    """The task performed unrecorded before the demonstration of `task` with seed `seed`, or
+    None. With probability `fraction` (drawn from the seed, so a resumed collection makes the
+    same choice) one of the other tasks on a different target: a late switch hands the policy
+    exactly such a scene (an object already on the plate, the plate pushed to the customer),
+    and demonstrations that all start from the initial layout never show one."""
+    if not 0.0 <= fraction <= 1.0:
+        raise ValueError(f"prelude fraction must be in [0, 1], got {fraction}")
+    rng = np.random.default_rng([seed, 2])
+    if fraction == 0.0 or rng.random() >= fraction:
+        return None
+    others = [t for t in tasks if t.target != task.target]
+    return others[int(rng.integers(len(others)))] if others else None
+
+
+def perform_unrecorded(
+    env: WorkstationEnv,
+    config: AppConfig,
+    task: TaskSpec,
+    obs,
+    solver: PlacoArmSolver,
+    seed: int,
+):
+    """The expert performs `task` from `obs` to rest at home; the last observation."""
+    expert = ScriptedExpert(config.robot, config.scene, solver, np.random.default_rng([seed, 3]))
+    expert.start(task, obs)
+    monitor = TaskMonitor(task, config.scene, config.criteria, env.sim.control_hz)
+    rest = 0
+    for _ in range(MAX_STEPS):
+        monitor.update(obs)
+        obs = env.step(expert.act(obs))
+        rest = rest + 1 if expert.done else 0
+        if rest >= REST_FRAMES:
+            break
+    monitor.update(obs)
+    monitor.finish()
+    if not monitor.success or monitor.failed:
+        causes = [cause.value for _, cause in monitor.failures]
+        raise DemonstrationFailed(f"prelude {task.name} seed {seed}: {causes or 'not done'}")
+    return obs
+
+
 def record_demonstration(
     env: WorkstationEnv,
     config: AppConfig,
@@ -32,10 +78,16 @@ def record_demonstration(
     seed: int,
     solver: PlacoArmSolver,
     noise: NoiseSettings | None = None,
+    prelude: TaskSpec | None = None,
 ) -> EpisodeRecord:
     """One episode. With `noise` the executed commands are perturbed and the recorded action
-    is the expert's plan (`switchvla.expert.noise`); without, the executed command is recorded."""
+    is the expert's plan (`switchvla.expert.noise`); without, the executed command is recorded.
+    With `prelude` the expert first performs that task, unrecorded and without noise."""
     obs = env.reset(seed)
+    if prelude is not None:
+        if prelude.target == task.target:
+            raise ValueError(f"prelude {prelude.name!r} acts on {task.name!r}'s target")
+        obs = perform_unrecorded(env, config, prelude, obs, solver, seed)
     expert = ScriptedExpert(config.robot, config.scene, solver, np.random.default_rng(seed))
     expert.start(task, obs)
     perturb = None
@@ -49,7 +101,12 @@ def record_demonstration(
             env.control_dt,
             np.random.default_rng([seed, 1]),
         )
-    monitor = TaskMonitor(task, config.scene, config.criteria, env.sim.control_hz)
+    # As the judge after a switch: the prelude's object may be touched (it may sit on the
+    # plate this task places on).
+    tolerated = frozenset() if prelude is None else frozenset({prelude.target})
+    monitor = TaskMonitor(
+        task, config.scene, config.criteria, env.sim.control_hz, tolerated=tolerated
+    )
     arms = [arm.name for arm in config.robot.arms]
     frames: dict[str, list] = {k: [] for k in ("state", "action", "contact", "grip", "phase")}
     images: dict[str, list] = {name: [] for name in env.camera_names}
@@ -100,5 +157,6 @@ def record_demonstration(
             "task_id": task.id,
             "kind": task.kind,
             **({} if noise is None else {"noise": asdict(noise)}),
+            **({} if prelude is None else {"prelude": prelude.name}),
         },
     )
