@@ -6,7 +6,9 @@ so a killed collection resumes without duplicates. Seeds are `--seed-base + k`; 
 expert fails on is logged and skipped. `--noise-sigma` perturbs the executed commands and
 records the plan (DART; `switchvla/expert/noise.py`). `--prelude-fraction p` starts a fraction p
 of the demonstrations where another task left the scene (the expert performs that task first,
-unrecorded; `choose_prelude` in `switchvla/expert/recorder.py`). Per-task home poses (the mean first
+unrecorded; `choose_prelude` in `switchvla/expert/recorder.py`). `--region-scale s` widens every
+object's placement region s times (evaluations keep the scene's), so that objects at the edge
+of the evaluated region lie inside the data. Per-task home poses (the mean first
 action of each task's demonstrations) are stored with the dataset.
 """
 
@@ -74,6 +76,15 @@ def _record(job: tuple[str, int]):
         return job, None, str(error)
 
 
+def region_overrides(config, scale: float) -> list[str]:
+    """Hydra overrides that widen every object's placement region `scale` times."""
+    return [
+        f"scene.objects.{obj.name}.region.half_extent="
+        f"[{obj.region.half_extent[0] * scale:.5f},{obj.region.half_extent[1] * scale:.5f}]"
+        for obj in config.scene.objects
+    ]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m switchvla.collect",
@@ -106,6 +117,12 @@ def main(argv: list[str] | None = None) -> int:
         default=0.0,
         help="start this fraction of demonstrations after another task, done unrecorded",
     )
+    parser.add_argument(
+        "--region-scale",
+        type=float,
+        default=1.0,
+        help="widen every object's placement region this many times (1: the scene's)",
+    )
     parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. sim.image_height=96")
     args = parser.parse_args(argv)
     if args.scene not in group_choices("scene"):
@@ -114,6 +131,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--episodes-per-task and --workers must be at least 1")
     if not 0.0 <= args.prelude_fraction <= 1.0:
         parser.error(f"--prelude-fraction must be in [0, 1], got {args.prelude_fraction}")
+    if args.region_scale <= 0:
+        parser.error(f"--region-scale must be positive, got {args.region_scale}")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     from switchvla.expert.noise import NoiseSettings
 
@@ -129,6 +148,9 @@ def main(argv: list[str] | None = None) -> int:
 
     overrides = [f"scene={args.scene}", *args.overrides]
     config = load_config(overrides)
+    if args.region_scale != 1.0:
+        overrides += region_overrides(config, args.region_scale)
+        config = load_config(overrides)
     tasks = [find_task(config.tasks, t) for t in args.tasks] if args.tasks else list(config.tasks)
     started = time.perf_counter()
     writer = None

@@ -1,4 +1,5 @@
-"""Demonstrations that start where another task left the scene (`--prelude-fraction`)."""
+"""Demonstrations that start from more of the states a policy meets: where another task left
+the scene (`--prelude-fraction`), or from wider placement regions (`--region-scale`)."""
 
 import numpy as np
 import pytest
@@ -50,9 +51,27 @@ def test_a_demonstration_after_the_plate_was_pushed_starts_there_and_succeeds():
     assert episode.extras["prelude"] == "push_plate"
 
 
-def test_collect_refuses_a_prelude_fraction_outside_zero_to_one(tmp_path, capsys):
+@pytest.mark.parametrize(
+    ("flag", "value", "message"),
+    [
+        ("--prelude-fraction", "1.5", "--prelude-fraction must be in [0, 1]"),
+        ("--region-scale", "0", "--region-scale must be positive"),
+    ],
+)
+def test_collect_refuses_bad_start_state_settings(tmp_path, capsys, flag, value, message):
     from switchvla.collect import main
 
     with pytest.raises(SystemExit):
-        main(["--out", str(tmp_path / "d"), "--prelude-fraction", "1.5"])
-    assert "--prelude-fraction must be in [0, 1]" in capsys.readouterr().err
+        main(["--out", str(tmp_path / "d"), flag, value])
+    assert message in capsys.readouterr().err
+
+
+def test_region_scale_widens_every_placement_region_and_nothing_else():
+    from switchvla.collect import region_overrides
+
+    wide = load_config(["scene=workstation2", *region_overrides(WS2, 1.25)])
+    for obj, widened in zip(WS2.scene.objects, wide.scene.objects, strict=True):
+        np.testing.assert_allclose(
+            widened.region.half_extent, 1.25 * np.asarray(obj.region.half_extent), atol=1e-5
+        )
+        assert widened.region.center == obj.region.center and widened.size == obj.size
