@@ -63,12 +63,17 @@ def perform_unrecorded(
         rest = rest + 1 if expert.done else 0
         if rest >= REST_FRAMES:
             break
+    _require_success(monitor, obs, f"prelude {task.name} seed {seed}")
+    return obs
+
+
+def _require_success(monitor: TaskMonitor, obs, label: str) -> None:
+    """Judge the final observation; a task not done, or done with a failure, raises."""
     monitor.update(obs)
     monitor.finish()
     if not monitor.success or monitor.failed:
         causes = [cause.value for _, cause in monitor.failures]
-        raise DemonstrationFailed(f"prelude {task.name} seed {seed}: {causes or 'not done'}")
-    return obs
+        raise DemonstrationFailed(f"{label}: success={monitor.success} {causes}")
 
 
 def record_demonstration(
@@ -132,11 +137,7 @@ def record_demonstration(
         rest = rest + 1 if expert.done else 0
         if rest >= REST_FRAMES:
             break
-    monitor.update(obs)
-    monitor.finish()
-    if not monitor.success or monitor.failed:
-        causes = [cause.value for _, cause in monitor.failures]
-        raise DemonstrationFailed(f"{task.name} seed {seed}: success={monitor.success} {causes}")
+    _require_success(monitor, obs, f"{task.name} seed {seed}")
     return EpisodeRecord(
         scene=config.scene.name,
         task=task.name,
