@@ -33,7 +33,9 @@ log = logging.getLogger("switchvla.collect")
 _WORKER: dict = {}
 
 
-def _init_worker(overrides: list[str], noise=None, prelude_fraction: float = 0.0) -> None:
+def _init_worker(
+    overrides: list[str], noise=None, prelude_fraction: float = 0.0, region_scale: float = 1.0
+) -> None:
     exit_with_parent()
     from switchvla.expert.solver import PlacoArmSolver
     from switchvla.sim.env import WorkstationEnv
@@ -46,6 +48,7 @@ def _init_worker(overrides: list[str], noise=None, prelude_fraction: float = 0.0
         solver=PlacoArmSolver(env.kinematics),
         noise=noise,
         prelude_fraction=prelude_fraction,
+        region_scale=region_scale,
     )
 
 
@@ -71,6 +74,11 @@ def _record(job: tuple[str, int]):
             noise=_WORKER["noise"],
             prelude=choose_prelude(task, config.tasks, seed, _WORKER["prelude_fraction"]),
         )
+        # How the dataset was collected, for its model cards (`switchvla.policy.ship`).
+        if _WORKER["prelude_fraction"]:
+            episode.extras["prelude_fraction"] = _WORKER["prelude_fraction"]
+        if _WORKER["region_scale"] != 1.0:
+            episode.extras["region_scale"] = _WORKER["region_scale"]
         return job, episode, None
     except (DemonstrationFailed, UnreachableError) as error:
         return job, None, str(error)
@@ -200,10 +208,10 @@ def main(argv: list[str] | None = None) -> int:
             args.workers,
             mp_context=context,
             initializer=_init_worker,
-            initargs=(overrides, noise, args.prelude_fraction),
+            initargs=(overrides, noise, args.prelude_fraction, args.region_scale),
         )
     else:
-        _init_worker(overrides, noise, args.prelude_fraction)
+        _init_worker(overrides, noise, args.prelude_fraction, args.region_scale)
     futures: set = set()
     ready: list = []
 

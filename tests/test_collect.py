@@ -74,3 +74,23 @@ def test_noisy_collection_records_the_plan_while_executing_off_it(tmp_path):
     assert lag[1] > 2 * lag[0], lag  # the noisy arm is well off the recorded plan
     bad = collect(tmp_path / "bad", "--episodes-per-task", "1", "--noise-sigma", "-1")
     assert bad.returncode != 0 and "sigma" in bad.stderr
+
+
+def test_start_state_settings_are_recorded_and_reach_the_model_card(tmp_path):
+    """`--prelude-fraction` / `--region-scale` travel with the episodes into `ship`'s card."""
+    from switchvla.policy.ship import collect_command, collection_settings, dataset_summary
+
+    out = tmp_path / "varied"
+    run = collect(
+        out, "--tasks", "R1.3", "--episodes-per-task", "1", "--prelude-fraction", "1.0",
+        "--region-scale", "1.2",
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    (info,) = DatasetReader(out).episodes
+    assert info.extras["prelude"] in {"lemon_to_plate", "coke_to_plate", "open_cabinet"}
+    settings = collection_settings(str(out))
+    assert (settings.prelude_fraction, settings.region_scale, settings.preludes) == (1.0, 1.2, 1)
+    assert "1 start after another task" in dataset_summary(str(out), settings)
+    assert collect_command("workstation1", str(out), settings).endswith(
+        "--prelude-fraction 1.0 --region-scale 1.2"
+    )

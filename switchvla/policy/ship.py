@@ -18,6 +18,7 @@ import csv
 import json
 import shutil
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from omegaconf import OmegaConf
@@ -36,42 +37,70 @@ def last_metrics(path: Path) -> dict[str, float]:
     return {key: float(value) for key, value in rows[-1].items() if value not in ("", None)}
 
 
-def dataset_summary(dataset: str | None, noise: dict | None) -> str:
+@dataclass(frozen=True)
+class Collection:
+    """How a dataset was collected, read from its episodes' extras (what `collect` records)."""
+
+    noise: dict | None = None
+    prelude_fraction: float = 0.0
+    region_scale: float = 1.0
+    preludes: int = 0  # episodes that start after another task
+
+
+def collection_settings(dataset: str | None) -> Collection:
+    if not dataset or not (Path(dataset) / "meta").is_dir():
+        return Collection()
+    from switchvla.data.lerobot_reader import DatasetReader
+
+    episodes = DatasetReader(dataset).episodes
+    if not episodes:
+        return Collection()
+    first = episodes[0].extras
+    return Collection(
+        noise=first.get("noise"),
+        prelude_fraction=float(first.get("prelude_fraction", 0.0)),
+        region_scale=float(first.get("region_scale", 1.0)),
+        preludes=sum("prelude" in e.extras for e in episodes),
+    )
+
+
+def dataset_summary(dataset: str | None, collection: Collection) -> str:
     if not dataset:
         return "unknown"
     info = Path(dataset) / "meta" / "info.json"
     if not info.is_file():
         return f"`{dataset}`"
     meta = json.loads(info.read_text())
-    noisy = (
-        f", executed with DART noise (sigma {noise['sigma']} rad, tau {noise['tau']} s, "
-        f"fade {noise['fade_s']} s; the plan is recorded)"
-        if noise
-        else ""
-    )
+    noise = collection.noise
+    notes = []
+    if noise:
+        notes.append(
+            f"executed with DART noise (sigma {noise['sigma']} rad, tau {noise['tau']} s, "
+            f"fade {noise['fade_s']} s; the plan is recorded)"
+        )
+    if collection.preludes:
+        notes.append(f"{collection.preludes} start after another task was done (unrecorded)")
+    if collection.region_scale != 1.0:
+        notes.append(f"objects placed in regions {collection.region_scale} x the scene's")
     return (
         f"`{dataset}`: {meta.get('total_episodes')} scripted-expert demonstrations, "
         f"{meta.get('total_frames')} frames at {meta.get('fps')} Hz, "
-        f"{meta.get('total_tasks')} tasks (no switch-specific data){noisy}"
+        f"{meta.get('total_tasks')} tasks (no switch-specific data)"
+        + "".join(f", {note}" for note in notes)
     )
 
 
-def collection_noise(dataset: str | None) -> dict | None:
-    """The execution noise the dataset was collected with (its first episode's), if any."""
-    if not dataset or not (Path(dataset) / "meta").is_dir():
-        return None
-    from switchvla.data.lerobot_reader import DatasetReader
-
-    episodes = DatasetReader(dataset).episodes
-    return episodes[0].extras.get("noise") if episodes else None
-
-
-def collect_command(scene: str, dataset: str, noise: dict | None) -> str:
+def collect_command(scene: str, dataset: str, collection: Collection) -> str:
+    noise = collection.noise
     flags = (
         f" --noise-sigma {noise['sigma']} --noise-tau {noise['tau']} --noise-fade {noise['fade_s']}"
         if noise
         else ""
     )
+    if collection.prelude_fraction:
+        flags += f" --prelude-fraction {collection.prelude_fraction}"
+    if collection.region_scale != 1.0:
+        flags += f" --region-scale {collection.region_scale}"
     return (
         f"python -m switchvla.collect --scene {scene} --episodes-per-task 50 --out {dataset} "
         f"--workers 2{flags}"
@@ -95,7 +124,7 @@ def model_card(run: Path, dest_name: str) -> str:
     config = OmegaConf.load(run / "config.yaml")
     train, policy = config.train, config.policy
     metrics = last_metrics(run / "metrics.csv")
-    noise = collection_noise(config.dataset)
+    collection = collection_settings(config.dataset)
     model = checkpoint.model_config
     from switchvla.policy.modeling_switchvla import SwitchVLAModel, count_parameters
 
@@ -129,7 +158,7 @@ def model_card(run: Path, dest_name: str) -> str:
 | model | preset `{model.preset}`, {params:,} parameters, observation `{model.observation}` \
 ({", ".join(model.cameras)} at {model.image_size}x{model.image_size}), K = {model.chunk_size}, \
 language `{model.language}` |
-| data | {dataset_summary(config.dataset, noise)} |
+| data | {dataset_summary(config.dataset, collection)} |
 | budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
 lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then constant), EMA {train.ema_decay}, \
 {train.threads} torch thread(s) on a 2-core CPU, {hours:.2f} h |
@@ -143,7 +172,7 @@ behavior accuracy {held("behavior_acc")} |
 
 Curves: `metrics.csv`, `metrics.png`; the resolved training config: `config.yaml`.
 
-Reproduce (the dataset first: `{collect_command(checkpoint.scene, config.dataset, noise)}`):
+Reproduce (the dataset first: `{collect_command(checkpoint.scene, config.dataset, collection)}`):
 
     {command}
 
