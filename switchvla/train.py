@@ -1,6 +1,9 @@
 """Train a SwitchVLA policy: `python -m switchvla.train scene=workstation1 policy=switchvla
 dataset=DIR [train=cpu] [policy.model=cpu] [train.steps=300] ...` (hydra overrides).
 
+`dataset=[DIR1,DIR2]` trains one policy on several datasets, e.g. both workstations' (switch
+samples pair tasks of one scene; the checkpoint serves every scene it was trained on).
+
 Multi-process: `torchrun --nproc_per_node N -m switchvla.train ...` (DDP; gloo on CPU, nccl on
 GPU); the batch size is per process.
 
@@ -32,7 +35,8 @@ from control.safety_filter_config import SafetyFilterConfig
 from control.trajectory import PathLimits
 from robots.description import RobotConfig
 from switchvla.config import compose_config
-from switchvla.data.lerobot_reader import DatasetReader
+from switchvla.data.errors import DatasetError
+from switchvla.data.union import DatasetUnion
 from switchvla.io_utils import atomic_path
 from switchvla.policy.checkpoint import (
     CHECKPOINT_DIR,
@@ -260,7 +264,16 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     inference = InferenceSettings.from_dict(policy_raw.get("inference"))
     # Everything that can fail on bad input fails before the run folder is touched. The model
     # config needs the dataset's object names (state observation) before the data is loaded.
-    object_names = list(DatasetReader(raw["dataset"]).spec.object_names)
+    try:
+        union = DatasetUnion.open(raw["dataset"])
+        object_names = list(union.spec.object_names)
+    except (ValueError, DatasetError) as error:
+        raise SystemExit(f"error: {error}") from None
+    scene = str(raw["scene"]["name"])
+    if scene not in union.scenes:
+        raise SystemExit(
+            f"error: scene={scene} but dataset {raw['dataset']} holds scenes {union.scenes}"
+        )
     config = model_config_from(policy_raw, object_names)
     limits = path_limits(raw)
     if process.main:
@@ -342,7 +355,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             stats=data.stats,
             tasks=data.tasks,
             home_poses={k: v.tolist() for k, v in data.home_poses.poses.items()},
-            scene=str(raw["scene"]["name"]),
+            scene="+".join(data.scenes),
             step=step,
             inference=inference.to_dict(),
             training={

@@ -47,10 +47,15 @@ class PolicyCheckpoint:
     stats: dict[str, NormStats]  # "state", "action" (+ "object_poses")
     tasks: TaskTable
     home_poses: dict[str, list[float]]
-    scene: str = ""
+    scene: str = ""  # "workstation1", or "workstation1+workstation2" for several
     step: int = 0
     inference: dict[str, Any] = field(default_factory=dict)
     training: dict[str, Any] | None = None  # resume state (last.pt only)
+
+    @property
+    def scenes(self) -> list[str]:
+        """The scenes the policy was trained on."""
+        return [name for name in self.scene.split("+") if name]
 
     def to_payload(self, *, with_training: bool) -> dict[str, Any]:
         payload = {

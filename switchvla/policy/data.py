@@ -1,4 +1,4 @@
-"""Training batches from a LeRobot-layout dataset: split, stats, sampler, images, tokens.
+"""Training batches from LeRobot-layout datasets: split, stats, sampler, images, tokens.
 
 The split is by episode (a held-out episode shares no frame with training), stratified by task
 so every task is evaluated. Normalisation stats come from the training episodes only. Batches
@@ -8,6 +8,7 @@ from a table computed once (four instructions, thousands of samples).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,9 +17,9 @@ import torch
 
 from control.home_poses import HomePoses
 from control.trajectory import PathLimits
-from switchvla.data.lerobot_reader import DatasetReader
+from switchvla.data.union import DatasetUnion
 from switchvla.policy.configuration_switchvla import SwitchVLAConfig
-from switchvla.policy.frame_cache import open_frame_cache
+from switchvla.policy.frame_cache import open_frame_caches
 from switchvla.policy.language import InstructionEncoder, InstructionTokens
 from switchvla.policy.modeling_switchvla import ModelInputs, Targets
 from switchvla.policy.normalization import NormStats
@@ -91,7 +92,7 @@ class TrainingData:
 
     def __init__(
         self,
-        root: str | Path,
+        root: str | Path | Sequence[str | Path],
         config: SwitchVLAConfig,
         limits: PathLimits,
         *,
@@ -107,8 +108,10 @@ class TrainingData:
     ) -> None:
         """`rest_tolerance`: drop each episode's trailing frames back at its start pose
         (`sampling.frames_before_rest`); None keeps every frame. `c_pre_window`, `c_pre_flip`:
-        the previous contact of switch samples (`sampling` module docstring)."""
-        self.reader = DatasetReader(root)
+        the previous contact of switch samples (`sampling` module docstring). `root` may list
+        several datasets (`switchvla.data.union`): one policy for several scenes, whose switch
+        samples pair tasks of one scene only."""
+        self.reader = DatasetUnion.open(root)
         self.config = config
         if self.reader.num_episodes == 0:
             raise ValueError(f"dataset {root} has no episodes")
@@ -120,6 +123,7 @@ class TrainingData:
             )
         self.arrays = self.reader.arrays
         self.tasks = TaskTable(list(self.reader.task_names), list(self.reader.tasks))
+        self.scenes = self.reader.scenes
         self.object_names = list(spec.object_names)
         self.home_poses = self._home_poses(limits)
         self.bounds = self.reader.episode_bounds
@@ -144,7 +148,10 @@ class TrainingData:
         }
         if config.observation == "state":
             if self.arrays.object_poses is None:
-                raise ValueError(f"dataset {root} has no object poses for the state observation")
+                raise ValueError(
+                    f"dataset {root} has no object poses (or lists datasets with different "
+                    "objects): the state observation needs them"
+                )
             if list(config.object_names) != self.object_names:
                 raise ValueError(
                     f"model object_names {config.object_names} != dataset's {self.object_names}"
@@ -157,14 +164,15 @@ class TrainingData:
             home_path_function(self.home_poses, self.tasks.names),
             c_pre_window=c_pre_window,
             c_pre_flip=c_pre_flip,
+            task_groups=[self.scenes.index(s) for s in self.reader.task_scenes],
         )
         self.frames = None
         if config.observation == "rgb":
             missing = [c for c in config.cameras if c not in spec.cameras]
             if missing:
                 raise ValueError(f"dataset {root} lacks cameras {missing}; has {spec.cameras}")
-            self.frames = open_frame_cache(
-                self.reader,
+            self.frames = open_frame_caches(
+                self.reader.readers,
                 list(config.cameras),
                 config.image_size,
                 cache_dir,

@@ -103,3 +103,56 @@ def _build(
         with open(tmp, "rb") as handle:
             os.fsync(handle.fileno())
     write_json(meta_path, identity)
+
+
+class StackedFrames:
+    """The frame caches of several datasets indexed as one (N, cameras, S, S, 3) array."""
+
+    def __init__(self, parts: list[np.ndarray]) -> None:
+        if not parts or any(p.shape[1:] != parts[0].shape[1:] for p in parts):
+            raise ValueError(f"frame caches of shapes {[p.shape for p in parts]} do not stack")
+        self.parts = parts
+        self.offsets = np.cumsum([0] + [len(p) for p in parts]).astype(np.int64)
+        self.shape = (int(self.offsets[-1]), *parts[0].shape[1:])
+        self.dtype = parts[0].dtype
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, index) -> np.ndarray:
+        """Frames at an integer index array (read in the order given, best sorted)."""
+        index = np.asarray(index, dtype=np.int64)
+        if index.ndim != 1:
+            raise TypeError("StackedFrames takes a 1-D array of frame indices")
+        if len(index) and (index.min() < 0 or index.max() >= len(self)):
+            raise IndexError(f"frame index out of range for {len(self)} frames")
+        part_of = np.searchsorted(self.offsets, index, side="right") - 1
+        out = np.empty((len(index), *self.shape[1:]), dtype=self.dtype)
+        for k, part in enumerate(self.parts):
+            chosen = part_of == k
+            if chosen.any():
+                out[chosen] = part[index[chosen] - self.offsets[k]]
+        return out
+
+
+def open_frame_caches(
+    readers: list[DatasetReader] | tuple[DatasetReader, ...],
+    cameras: list[str],
+    size: int,
+    folder: str | Path,
+    *,
+    build: bool = True,
+    progress: bool = True,
+) -> np.ndarray | StackedFrames:
+    """`open_frame_cache` for one dataset (the same file as always) or for each of several
+    (in `folder/dataset<i>`), stacked in the union's frame order."""
+    if len(readers) == 1:
+        return open_frame_cache(readers[0], cameras, size, folder, build=build, progress=progress)
+    return StackedFrames(
+        [
+            open_frame_cache(
+                reader, cameras, size, Path(folder) / f"dataset{i}", build=build, progress=progress
+            )
+            for i, reader in enumerate(readers)
+        ]
+    )

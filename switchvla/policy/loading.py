@@ -3,9 +3,10 @@
 `path` is a checkpoint file, a `checkpoints/` folder or a training run folder. Everything the
 policy needs travels in the file (EMA weights, model config, normalisation stats, tasks, home
 poses, inference settings); `config` (the evaluation's AppConfig) is only checked against it:
-robot size, scene, tasks and cameras must agree, or a `CheckpointError` names the file and
-what differs. Inference settings in `config.raw["policy"]["inference"]` (when the evaluation
-composes a policy group) override the checkpoint's.
+robot size, scene, tasks and cameras must agree (a checkpoint of several scenes serves each of
+them), or a `CheckpointError` names the file and what differs. Inference settings in
+`config.raw["policy"]["inference"]` (when the evaluation composes a policy group) override the
+checkpoint's.
 """
 
 from __future__ import annotations
@@ -43,11 +44,12 @@ def check_compatible(checkpoint: PolicyCheckpoint, config: AppConfig, file: Path
             f"model acts on {model.action_dim} commands from {model.state_dim} states, robot "
             f"{config.robot.name!r} has {dim}"
         )
-    if checkpoint.scene and checkpoint.scene != config.scene.name:
+    if checkpoint.scene and config.scene.name not in checkpoint.scenes:
         problems.append(f"trained on scene {checkpoint.scene!r}, config is {config.scene.name!r}")
+    # A checkpoint trained on several scenes knows more tasks than one scene has.
     trained = sorted(checkpoint.tasks.names)
     configured = sorted(t.name for t in config.tasks)
-    if trained != configured:
+    if not set(configured) <= set(trained):
         problems.append(f"tasks {trained} in the checkpoint, {configured} in the config")
     if model.observation == "rgb":
         missing = [c for c in model.cameras if c not in config.sim.cameras]

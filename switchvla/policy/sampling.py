@@ -10,6 +10,8 @@ One demonstration frame t of task l becomes one of three training samples:
   - c_t = 0, **advance**: target the controller's minimum-jerk path from a_t to the home pose
     of l_cur, sampled at the control rate and padded with the home pose to K, b = 2.
 
+Trained on several scenes at once, "tasks" means the tasks of the frame's scene.
+
 Index convention. The paper writes q_t = a_t: its a_t is the command that brought the robot to
 q_t. In our datasets frame t holds the observation at step t and the command issued *after*
 seeing it (`action[t]`, executed during t -> t+1). So with `commands` = [state[0], action[0],
@@ -108,9 +110,18 @@ class SwitchSampler:
         home_tolerance: float = 0.02,
         c_pre_window: int = 4,
         c_pre_flip: float = 0.1,
+        task_groups: list[int] | None = None,
     ) -> None:
+        """`task_groups[i]`: the group (scene) of task i; instructions are drawn from the
+        frame's own group only, since a robot is never told another workstation's task.
+        None: one group."""
         if n_tasks < 1:
             raise ValueError("the sampler needs at least one task")
+        groups = [0] * n_tasks if task_groups is None else [int(g) for g in task_groups]
+        if len(groups) != n_tasks:
+            raise ValueError(f"task_groups has {len(groups)} entries for {n_tasks} tasks")
+        # Per task: the tasks of its group (itself included), in index order.
+        self.group_of = [[j for j in range(n_tasks) if groups[j] == g] for g in groups]
         if not 0.0 <= p_cur <= 1.0:
             raise ValueError(f"p_cur must be in [0, 1], got {p_cur}")
         if c_pre_window < 0:
@@ -133,14 +144,16 @@ class SwitchSampler:
         """A sample for frame `t` of an episode of task index `task`.
 
         `commands` is the episode's `command_sequence` (T + 1 rows), `contact` its (T,) labels.
-        With a single task there is nothing to switch to, so every sample is forward.
+        With a single task (in its group) there is nothing to switch to: every sample is
+        forward.
         """
         k = self.chunk_size
         c_t = int(contact[t])
-        if self.n_tasks == 1 or rng.random() < self.p_cur:
+        group = self.group_of[task]
+        if len(group) == 1 or rng.random() < self.p_cur:
             return self._forward(rng, commands, t, task, c_t)
-        other = int(rng.integers(self.n_tasks - 1))
-        l_cur = other + int(other >= task)  # uniform over the tasks except `task`
+        others = [j for j in group if j != task]
+        l_cur = others[int(rng.integers(len(others)))]  # uniform over the group except `task`
         if c_t == 1:
             behavior, actions = ROLLBACK, rollback_chunk(commands, t, k)
         else:
@@ -169,8 +182,9 @@ class SwitchSampler:
     def _forward(
         self, rng: np.random.Generator, commands: np.ndarray, t: int, task: int, c_t: int
     ) -> SwitchSample:
+        group = self.group_of[task]
         return SwitchSample(
-            l_pre=int(rng.integers(self.n_tasks)),
+            l_pre=group[int(rng.integers(len(group)))],
             l_cur=task,
             c_pre=int(rng.integers(2)),
             behavior=FORWARD,

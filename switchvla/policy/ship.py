@@ -47,6 +47,22 @@ class Collection:
     preludes: int = 0  # episodes that start after another task
 
 
+def dataset_list(value) -> list[str]:
+    """The run's `dataset`: one folder or a list of them (`switchvla.data.union`)."""
+    if not value:
+        return []
+    return [str(value)] if isinstance(value, (str, Path)) else [str(v) for v in value]
+
+
+def dataset_scene(dataset: str, default: str) -> str:
+    """The scene a dataset was collected in (its spec), or `default` if it is not here."""
+    if not (Path(dataset) / "meta").is_dir():
+        return default
+    from switchvla.data.lerobot_reader import DatasetReader
+
+    return DatasetReader(dataset).spec.scene
+
+
 def collection_settings(dataset: str | None) -> Collection:
     if not dataset or not (Path(dataset) / "meta").is_dir():
         return Collection()
@@ -124,7 +140,8 @@ def model_card(run: Path, dest_name: str) -> str:
     config = OmegaConf.load(run / "config.yaml")
     train, policy = config.train, config.policy
     metrics = last_metrics(run / "metrics.csv")
-    collection = collection_settings(config.dataset)
+    datasets = dataset_list(config.dataset)
+    collections = [collection_settings(d) for d in datasets]
     model = checkpoint.model_config
     from switchvla.policy.modeling_switchvla import SwitchVLAModel, count_parameters
 
@@ -144,9 +161,24 @@ def model_card(run: Path, dest_name: str) -> str:
     hours = metrics.get("elapsed_s", 0.0) / 3600.0
     tasks = ", ".join(f"`{name}`" for name in checkpoint.tasks.names)
     inference = ", ".join(f"{k} {v}" for k, v in checkpoint.inference.items())
+    dataset_argument = datasets[0] if len(datasets) == 1 else f"[{','.join(datasets)}]"
     command = (
-        f"python -m switchvla.train scene={checkpoint.scene} policy={policy.name} "
-        f"dataset={config.dataset} train={train.name} train.steps={checkpoint.step}"
+        f"python -m switchvla.train scene={config.scene.name} policy={policy.name} "
+        f"dataset={dataset_argument} train={train.name} train.steps={checkpoint.step}"
+    )
+    data = "; ".join(
+        dataset_summary(d, c) for d, c in zip(datasets, collections, strict=True)
+    ) or dataset_summary(None, Collection())
+    collect = "`; `".join(
+        collect_command(dataset_scene(d, checkpoint.scene), d, c)
+        for d, c in zip(datasets, collections, strict=True)
+    )
+    uses = "\n".join(
+        f"""
+    python -m switchvla.run --scene {scene} --policy checkpoints/{dest_name}
+    python -m switchvla.eval --scene {scene} --policy checkpoints/{dest_name} \\
+        --suite pairwise --trials 1 --out outputs/eval/{dest_name}"""
+        for scene in checkpoint.scenes or [checkpoint.scene]
     )
     return f"""# `{dest_name}` — {policy.name} on {checkpoint.scene}
 
@@ -158,7 +190,7 @@ def model_card(run: Path, dest_name: str) -> str:
 | model | preset `{model.preset}`, {params:,} parameters, observation `{model.observation}` \
 ({", ".join(model.cameras)} at {model.image_size}x{model.image_size}), K = {model.chunk_size}, \
 language `{model.language}` |
-| data | {dataset_summary(config.dataset, collection)} |
+| data | {data} |
 | budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
 lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then constant), EMA {train.ema_decay}, \
 {train.threads} torch thread(s) on a 2-core CPU, {hours:.2f} h |
@@ -172,15 +204,12 @@ behavior accuracy {held("behavior_acc")} |
 
 Curves: `metrics.csv`, `metrics.png`; the resolved training config: `config.yaml`.
 
-Reproduce (the dataset first: `{collect_command(checkpoint.scene, config.dataset, collection)}`):
+Reproduce (the {"dataset" if len(datasets) <= 1 else "datasets"} first: `{collect}`):
 
     {command}
 
 Use:
-
-    python -m switchvla.run --scene {checkpoint.scene} --policy checkpoints/{dest_name}
-    python -m switchvla.eval --scene {checkpoint.scene} --policy checkpoints/{dest_name} \\
-        --suite pairwise --trials 1 --out outputs/eval/{dest_name}
+{uses}
 """
 
 

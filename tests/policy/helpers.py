@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from switchvla.data.synthetic import synthetic_episode, write_synthetic_dataset
@@ -13,20 +14,38 @@ TASKS = (
     ("cookie_to_plate", "pick up cookie place on plate", "left"),
     ("open_cabinet", "slide open upper cabinet", "left"),
 )
+#: The workstation2 tasks, as in configs/scene/workstation2.yaml.
+TASKS_WS2 = (
+    ("red_gum_to_plate", "pick up red gum place on plate", "right"),
+    ("tissue_to_plate", "pick up tissue place on plate", "right"),
+    ("sandwich_to_plate", "pick up sandwich place on plate", "left"),
+    ("push_plate", "push plate to customer", "left"),
+)
 
 
-def make_dataset(root: Path, episodes_per_task: int = 2, length: int = 24, size: int = 32) -> Path:
+def make_dataset(
+    root: Path,
+    episodes_per_task: int = 2,
+    length: int = 24,
+    size: int = 32,
+    *,
+    scene: str = "workstation1",
+    tasks=TASKS,
+) -> Path:
     """A 4-task dataset of synthetic episodes (the middle third of each in contact)."""
     episodes = [
-        synthetic_episode(
-            task=name,
-            seed=seed,
-            length=length,
-            arm=arm,
-            instruction=instruction,
-            image_size=(size, size),
+        replace(
+            synthetic_episode(
+                task=name,
+                seed=seed,
+                length=length,
+                arm=arm,
+                instruction=instruction,
+                image_size=(size, size),
+            ),
+            scene=scene,
         )
-        for name, instruction, arm in TASKS
+        for name, instruction, arm in tasks
         for seed in range(episodes_per_task)
     ]
     return write_synthetic_dataset(root, episodes)

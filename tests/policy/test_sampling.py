@@ -166,3 +166,33 @@ def test_frames_back_at_the_start_pose_at_the_end_are_not_sampled():
     assert frames_before_rest(out_and_back, 0.05) == 5  # frames 5..7 are back home
     assert frames_before_rest(out_and_back, 0.5) == 4
     assert frames_before_rest(np.zeros((4, 2)), 0.05) == 4  # never left: keep all
+
+
+def grouped_sampler(groups: list[int] | None) -> SwitchSampler:
+    return SwitchSampler(len(TASKS), K, 0.5, home_path_function(HOMES, TASKS), task_groups=groups)
+
+
+def test_instructions_are_drawn_from_the_frame_s_own_scene():
+    sampler = grouped_sampler([0, 0, 1])  # tasks a, b in one scene, c alone in another
+    rng = np.random.default_rng(0)
+    for t in range(200):
+        for task in (0, 1):
+            s = sampler.sample(rng, COMMANDS, CONTACT, t % T, task)
+            assert {s.l_pre, s.l_cur} <= {0, 1}
+        alone = sampler.sample(rng, COMMANDS, CONTACT, t % T, 2)
+        assert (alone.behavior, alone.l_pre, alone.l_cur) == (FORWARD, 2, 2)
+
+
+def test_one_group_draws_exactly_what_no_groups_draws():
+    ungrouped, grouped = grouped_sampler(None), grouped_sampler([4, 4, 4])
+    a, b = np.random.default_rng(5), np.random.default_rng(5)
+    for t in range(60):
+        x = ungrouped.sample(a, COMMANDS, CONTACT, t % T, t % 3)
+        y = grouped.sample(b, COMMANDS, CONTACT, t % T, t % 3)
+        assert (x.l_pre, x.l_cur, x.c_pre, x.behavior) == (y.l_pre, y.l_cur, y.c_pre, y.behavior)
+        np.testing.assert_array_equal(x.actions, y.actions)
+
+
+def test_task_groups_of_the_wrong_length_are_refused():
+    with pytest.raises(ValueError, match="task_groups has 2 entries for 3 tasks"):
+        grouped_sampler([0, 1])

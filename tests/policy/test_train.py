@@ -141,3 +141,33 @@ def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
     assert "behavior accuracy" in card and "policy=switchvla" in card
     with pytest.raises(FileNotFoundError, match="no policy checkpoint"):
         ship(tmp_path / "nothing", tmp_path / "x")
+
+
+def test_one_policy_trains_on_both_workstations(dataset_dir, tmp_path):
+    from switchvla.config import load_config
+    from switchvla.policy.loading import check_compatible
+    from switchvla.policy.ship import model_card
+    from tests.policy.helpers import TASKS, TASKS_WS2, make_dataset
+
+    ws2 = make_dataset(tmp_path / "ws2", scene="workstation2", tasks=TASKS_WS2)
+    run = tmp_path / "both"
+    main(command(f"[{dataset_dir},{ws2}]", run, 2))
+    checkpoint = read_checkpoint(run)
+    names = [t[0] for t in TASKS] + [t[0] for t in TASKS_WS2]
+    assert checkpoint.scene == "workstation1+workstation2"
+    assert checkpoint.scenes == ["workstation1", "workstation2"]
+    assert checkpoint.tasks.names == names and sorted(checkpoint.home_poses) == sorted(names)
+    for scene in checkpoint.scenes:  # serves each scene it was trained on
+        check_compatible(checkpoint, load_config([f"scene={scene}"]), run)
+    card = model_card(run, "both")
+    assert f"dataset=[{dataset_dir},{ws2}]" in card and "the datasets first" in card
+    assert "--scene workstation1 --policy checkpoints/both" in card
+    assert "--scene workstation2 --policy checkpoints/both" in card
+
+
+def test_a_scene_the_data_does_not_hold_is_refused(dataset_dir, tmp_path):
+    argv = command(dataset_dir, tmp_path / "run", 2)
+    argv[0] = "scene=workstation2"
+    with pytest.raises(SystemExit, match=r"scene=workstation2 but dataset .* holds scenes"):
+        main(argv)
+    assert not (tmp_path / "run").exists()
