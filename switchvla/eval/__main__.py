@@ -33,6 +33,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--videos", type=int, default=1, help="MP4s of this many trials each")
     parser.add_argument("--seed-base", type=int, default=1000)
+    parser.add_argument(
+        "--layouts",
+        choices=["distinct", "shared"],
+        default="distinct",
+        help="distinct: every trial of the suite its own seed (object layout); shared: trial k "
+        "of every scenario seed base + k (the rule of the figures published before)",
+    )
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("overrides", nargs="*", help="hydra overrides")
     args = parser.parse_args(argv)
@@ -42,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--policy {args.policy!r}: no such checkpoint (or use 'scripted')")
 
     from switchvla.eval import report
-    from switchvla.eval.evaluate import run_trials, summarize
+    from switchvla.eval.evaluate import ResumeMismatch, run_trials, summarize
     from switchvla.eval.overlay import annotate
     from switchvla.eval.scenario import builtin_suite, load_scenario_file
     from switchvla.io_utils import write_json
@@ -77,17 +84,21 @@ def main(argv: list[str] | None = None) -> int:
         name = record["scenario"].replace(">", "").replace(":", "_")
         video.save(args.out / "videos" / f"{name}-{record['trial']:03d}.mp4")
 
-    records = run_trials(
-        overrides,
-        args.policy,
-        scenarios,
-        args.trials,
-        args.out,
-        args.workers,
-        seed_base=args.seed_base,
-        on_frames=save_video,
-        video_trials=args.videos,
-    )
+    try:
+        records = run_trials(
+            overrides,
+            args.policy,
+            scenarios,
+            args.trials,
+            args.out,
+            args.workers,
+            seed_base=args.seed_base,
+            on_frames=save_video,
+            video_trials=args.videos,
+            layouts=args.layouts,
+        )
+    except ResumeMismatch as error:
+        parser.error(str(error))
     summary = summarize(records)
     label = "scripted" if args.policy == "scripted" else Path(args.policy).name
     outputs = {}

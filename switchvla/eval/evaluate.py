@@ -1,7 +1,14 @@
 """Running many trials of many scenarios, in parallel worker processes, resumably.
 
 Each trial's verdict and step log is written atomically to `<out>/trials/<scenario>/<k>.json`;
-a re-run skips the trials already there, so a killed evaluation resumes.
+a re-run skips the trials already there, so a killed evaluation resumes. A stored trial run
+with another seed (another `seed_base` or layout rule) is an error, not a silent mix.
+
+Layouts (the seed of trial k of the i-th of n scenarios): `distinct` gives every trial of a
+suite its own seed, seed_base + k * n + i, so a pairwise suite with one trial per pair still
+sees as many layouts as trials (and more trials keep the seeds already run); `shared` gives
+trial k of every scenario seed_base + k, every scenario on the same few layouts (the rule of
+the figures published before `distinct` existed). A scenario file's own `seed` s gives s + k.
 """
 
 from __future__ import annotations
@@ -24,6 +31,24 @@ from switchvla.io_utils import write_json
 from switchvla.parallel import exit_with_parent
 
 _WORKER: dict = {}
+
+
+LAYOUTS = ("distinct", "shared")
+
+
+class ResumeMismatch(ValueError):
+    """The output folder holds trials of another evaluation."""
+
+
+def trial_seed(
+    scenario: Scenario, index: int, count: int, trial: int, seed_base: int, layouts: str
+) -> int:
+    """The seed (object layout) of trial `trial` of scenario `index` of `count`; see above."""
+    if scenario.seed is not None:
+        return int(scenario.seed) + trial
+    if layouts == "shared":
+        return seed_base + trial
+    return seed_base + trial * count + index
 
 
 def make_policy(spec: str, env, config: AppConfig, seed: int):
@@ -94,20 +119,31 @@ def run_trials(
     seed_base: int = 1000,
     on_frames: Callable[[dict, np.ndarray], None] | None = None,
     video_trials: int = 0,
+    layouts: str = "distinct",
 ) -> list[dict]:
     """Every (scenario, trial) verdict, from disk where already done, else by running it."""
+    if layouts not in LAYOUTS:
+        raise ValueError(f"layouts {layouts!r} invalid; valid: {list(LAYOUTS)}")
     records: list[dict] = []
     jobs = []
-    for scenario in scenarios:
+    for i, scenario in enumerate(scenarios):
         for k in range(trials):
+            seed = trial_seed(scenario, i, len(scenarios), k, seed_base, layouts)
             path = trial_path(out, scenario, k)
             if path.is_file():
                 try:
-                    records.append(json.loads(path.read_text()))
-                    continue
+                    record = json.loads(path.read_text())
                 except json.JSONDecodeError:
                     path.unlink()  # a torn file from a kill: run the trial again
-            seed = (seed_base if scenario.seed is None else int(scenario.seed)) + k
+                else:
+                    if record.get("seed") != seed:
+                        raise ResumeMismatch(
+                            f"{path} was run with seed {record.get('seed')}, this evaluation "
+                            f"gives that trial seed {seed} (another seed base or layouts): "
+                            "use another output folder"
+                        )
+                    records.append(record)
+                    continue
             jobs.append((scenario, k, seed, k < video_trials))
     executor = None
     if workers > 1 and len(jobs) > 1:

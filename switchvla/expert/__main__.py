@@ -25,13 +25,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trials", type=int, default=20, help="trials per task and per case")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=None, help="trial logs (default: outputs/)")
+    parser.add_argument(
+        "--layouts",
+        choices=["distinct", "shared"],
+        default="distinct",
+        help="seeds of the trials, as in `python -m switchvla.eval --help`",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON only")
     parser.add_argument("overrides", nargs="*", help="hydra overrides")
     args = parser.parse_args(argv)
     if args.scene not in group_choices("scene"):
         parser.error(f"unknown scene {args.scene!r}; valid: {group_choices('scene')}")
 
-    from switchvla.eval.evaluate import run_trials, summarize
+    from switchvla.eval.evaluate import ResumeMismatch, run_trials, summarize
     from switchvla.eval.scenario import builtin_suite
 
     overrides = [f"scene={args.scene}", "sim.render=false", *args.overrides]
@@ -40,7 +46,12 @@ def main(argv: list[str] | None = None) -> int:
         "pairwise", args.scene, config.tasks
     )
     out = args.out or Path(config.output_dir) / f"expert-{args.scene}"
-    records = run_trials(overrides, "scripted", scenarios, args.trials, out, args.workers)
+    try:
+        records = run_trials(
+            overrides, "scripted", scenarios, args.trials, out, args.workers, layouts=args.layouts
+        )
+    except ResumeMismatch as error:
+        parser.error(str(error))
     summary = summarize(records)
     single = {k: v for k, v in summary["per_scenario"].items() if "->" not in k}
     pairs = {k: v for k, v in summary["per_scenario"].items() if "->" in k}

@@ -1,0 +1,39 @@
+"""Which layout each trial sees, and a resumed evaluation that would mix two seed rules."""
+
+from __future__ import annotations
+
+import pytest
+
+from switchvla.eval.evaluate import ResumeMismatch, run_trials, trial_path, trial_seed
+from switchvla.eval.scenario import Scenario
+from switchvla.io_utils import write_json
+
+SUITE = [Scenario(f"s{i}", ("lemon_to_plate",), ()) for i in range(3)]
+
+
+def seeds(trials: int, layouts: str) -> list[list[int]]:
+    return [
+        [trial_seed(s, i, len(SUITE), k, 1000, layouts) for k in range(trials)]
+        for i, s in enumerate(SUITE)
+    ]
+
+
+def test_distinct_layouts_give_every_trial_of_a_suite_its_own_seed():
+    assert seeds(1, "distinct") == [[1000], [1001], [1002]]
+    two = seeds(2, "distinct")
+    assert sorted(x for row in two for x in row) == list(range(1000, 1006))
+    assert [row[0] for row in two] == [1000, 1001, 1002]  # more trials keep those run already
+
+
+def test_shared_layouts_and_a_scenario_s_own_seed():
+    assert seeds(2, "shared") == [[1000, 1001]] * 3
+    own = Scenario("own", ("lemon_to_plate",), (), seed=7)
+    assert [trial_seed(own, 2, 3, k, 1000, "distinct") for k in range(2)] == [7, 8]
+
+
+def test_a_stored_trial_of_another_seed_rule_is_refused(tmp_path):
+    write_json(trial_path(tmp_path, SUITE[1], 0), {"scenario": "s1", "trial": 0, "seed": 1000})
+    with pytest.raises(ResumeMismatch, match=r"s1/000.json was run with seed 1000.*seed 1001"):
+        run_trials([], "scripted", SUITE, 1, tmp_path, layouts="distinct")
+    with pytest.raises(ValueError, match="layouts 'mixed' invalid"):
+        run_trials([], "scripted", SUITE, 1, tmp_path, layouts="mixed")
