@@ -11,7 +11,7 @@ within a scene.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import fields, replace
 from functools import cached_property
 from pathlib import Path
 
@@ -157,22 +157,17 @@ class DatasetUnion:
         parts = [reader.arrays for reader in self.readers]
         starts = np.cumsum([0] + [reader.num_episodes for reader in self.readers])[:-1]
 
-        def joined(name: str) -> np.ndarray:
-            return np.concatenate([getattr(part, name) for part in parts])
-
-        return FrameArrays(
-            state=joined("state"),
-            action=joined("action"),
-            contact_state=joined("contact_state"),
-            contact_state_sim=joined("contact_state_sim"),
-            phase=joined("phase"),
-            gripper_contact=joined("gripper_contact"),
-            object_poses=joined("object_poses") if self.spec.object_names else None,
-            task_index=np.concatenate(
-                [tasks[part.task_index] for tasks, part in zip(self._task_maps, parts, strict=True)]
-            ),
-            episode_index=np.concatenate(
-                [part.episode_index + start for start, part in zip(starts, parts, strict=True)]
-            ),
-            frame_index=joined("frame_index"),
+        columns = {
+            f.name: np.concatenate([getattr(part, f.name) for part in parts])
+            for f in fields(FrameArrays)
+            if f.name != "object_poses"
+        }
+        poses = [part.object_poses for part in parts]
+        columns["object_poses"] = np.concatenate(poses) if self.spec.object_names else None
+        columns["task_index"] = np.concatenate(
+            [tasks[part.task_index] for tasks, part in zip(self._task_maps, parts, strict=True)]
         )
+        columns["episode_index"] = np.concatenate(
+            [part.episode_index + start for start, part in zip(starts, parts, strict=True)]
+        )
+        return FrameArrays(**columns)
