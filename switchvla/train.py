@@ -355,7 +355,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             stats=data.stats,
             tasks=data.tasks,
             home_poses={k: v.tolist() for k, v in data.home_poses.poses.items()},
-            scene="+".join(data.scenes),
+            scene=data.reader.spec.scene,  # "a+b" for several scenes
             step=step,
             inference=inference.to_dict(),
             training={

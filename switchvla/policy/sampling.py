@@ -120,8 +120,9 @@ class SwitchSampler:
         groups = [0] * n_tasks if task_groups is None else [int(g) for g in task_groups]
         if len(groups) != n_tasks:
             raise ValueError(f"task_groups has {len(groups)} entries for {n_tasks} tasks")
-        # Per task: the tasks of its group (itself included), in index order.
+        # Per task: the tasks of its group (itself included), and the others, in index order.
         self.group_of = [[j for j in range(n_tasks) if groups[j] == g] for g in groups]
+        self.others_of = [[j for j in group if j != i] for i, group in enumerate(self.group_of)]
         if not 0.0 <= p_cur <= 1.0:
             raise ValueError(f"p_cur must be in [0, 1], got {p_cur}")
         if c_pre_window < 0:
@@ -149,10 +150,9 @@ class SwitchSampler:
         """
         k = self.chunk_size
         c_t = int(contact[t])
-        group = self.group_of[task]
-        if len(group) == 1 or rng.random() < self.p_cur:
+        others = self.others_of[task]
+        if not others or rng.random() < self.p_cur:
             return self._forward(rng, commands, t, task, c_t)
-        others = [j for j in group if j != task]
         l_cur = others[int(rng.integers(len(others)))]  # uniform over the group except `task`
         if c_t == 1:
             behavior, actions = ROLLBACK, rollback_chunk(commands, t, k)

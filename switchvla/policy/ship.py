@@ -49,9 +49,9 @@ class Collection:
 
 def dataset_list(value) -> list[str]:
     """The run's `dataset`: one folder or a list of them (`switchvla.data.union`)."""
-    if not value:
-        return []
-    return [str(value)] if isinstance(value, (str, Path)) else [str(v) for v in value]
+    from switchvla.data.union import dataset_roots
+
+    return [str(root) for root in dataset_roots(value)] if value else []
 
 
 def dataset_scene(dataset: str, default: str) -> str:
