@@ -18,10 +18,11 @@ from (seed, rank, step), so a resumed run draws what the uninterrupted one would
 from __future__ import annotations
 
 import logging
+import math
 import os
 import sys
 import time
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +62,9 @@ log = logging.getLogger("switchvla.train")
 #: Top-level keys that are not in configs/config.yaml's defaults (added with `+`).
 EXTRA_KEYS = ("dataset",)
 GROUPS = {"policy": "switchvla", "train": "default"}
+#: constant: the paper's (appendix A.4); cosine: half a cosine from `lr` down to `lr_min` at
+#: `steps`, which settles the weights the last steps end on instead of leaving them at full lr.
+LR_SCHEDULES = ("constant", "cosine")
 
 
 # --- configuration ---------------------------------------------------------------------------
@@ -85,16 +89,27 @@ class TrainSettings:
     eval_samples: int
     checkpoint_every: int
     run_dir: str | None
+    lr_schedule: str = "constant"
+    lr_min: float = 0.0
 
     @staticmethod
     def from_dict(raw: dict[str, Any]) -> TrainSettings:
         known = {f.name for f in fields(TrainSettings)}
-        unknown, missing = sorted(set(raw) - known), sorted(known - set(raw))
+        required = {f.name for f in fields(TrainSettings) if f.default is MISSING}
+        unknown, missing = sorted(set(raw) - known), sorted(required - set(raw))
         if unknown or missing:
             raise ValueError(f"train config: unknown keys {unknown}, missing keys {missing}")
         settings = TrainSettings(**{**raw, "betas": tuple(raw["betas"])})
         if settings.device not in ("auto", "cpu", "cuda"):
             raise ValueError(f"train.device {settings.device!r}; valid: ['auto', 'cpu', 'cuda']")
+        if settings.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(
+                f"train.lr_schedule {settings.lr_schedule!r}; valid: {list(LR_SCHEDULES)}"
+            )
+        if not 0.0 <= settings.lr_min <= settings.lr:
+            raise ValueError(
+                f"train.lr_min {settings.lr_min} must lie in [0, train.lr={settings.lr}]"
+            )
         for name in ("steps", "batch_size", "eval_every", "checkpoint_every", "eval_samples"):
             if getattr(settings, name) < 1:
                 raise ValueError(f"train.{name} must be at least 1")
@@ -191,10 +206,20 @@ def step_seed(seed: int, rank: int, step: int) -> int:
 
 
 def learning_rate(settings: TrainSettings, step: int) -> float:
-    """Linear warm-up over `warmup_steps`, then constant (paper appendix A.4)."""
-    if settings.warmup_steps <= 0:
+    """Linear warm-up over `warmup_steps`, then `lr_schedule` (constant: paper appendix A.4).
+
+    The cosine runs from the end of the warm-up to `steps`; a resumed run with a larger
+    `train.steps` stretches the rest of it.
+    """
+    warm = settings.warmup_steps
+    if warm > 0 and step < warm:
+        return settings.lr * (step + 1) / warm
+    if settings.lr_schedule == "constant":
         return settings.lr
-    return settings.lr * min(1.0, (step + 1) / settings.warmup_steps)
+    progress = min(1.0, (step - warm) / max(1, settings.steps - warm))
+    return settings.lr_min + 0.5 * (settings.lr - settings.lr_min) * (
+        1 + math.cos(math.pi * progress)
+    )
 
 
 #: What must not change between a run and its resumption (the training budget may).

@@ -7,6 +7,8 @@ lr: 5.0e-5
 weight_decay: 1.0e-4
 betas: [0.9, 0.95]
 warmup_steps: 5
+lr_schedule: constant     # constant (paper) | cosine: down to lr_min at `steps`
+lr_min: 0.0
 grad_clip: 1.0
 ema_decay: 0.999
 bf16: false                # bfloat16 autocast for the forward pass

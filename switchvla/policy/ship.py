@@ -158,6 +158,11 @@ def model_card(run: Path, dest_name: str) -> str:
         return f"{value:.3f}" if isinstance(value, float) and value == value else "n/a"
 
     samples = int(metrics.get("samples_seen", checkpoint.step * int(train.batch_size)))
+    schedule = (
+        f"cosine to {train.lr_min} at step {train.steps}"
+        if train.get("lr_schedule", "constant") == "cosine"
+        else "constant"
+    )
     hours = metrics.get("elapsed_s", 0.0) / 3600.0
     tasks = ", ".join(f"`{name}`" for name in checkpoint.tasks.names)
     inference = ", ".join(f"{k} {v}" for k, v in checkpoint.inference.items())
@@ -192,7 +197,7 @@ def model_card(run: Path, dest_name: str) -> str:
 language `{model.language}` |
 | data | {data} |
 | budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
-lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then constant), EMA {train.ema_decay}, \
+lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then {schedule}), EMA {train.ema_decay}, \
 {train.threads} torch thread(s) on a 2-core CPU, {hours:.2f} h |
 | sampler | {sampler_summary(policy)} |
 | held-out (last evaluation, step {int(metrics["step"])}) | action MSE (normalised) \

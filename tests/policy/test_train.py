@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import os
 import subprocess
 import sys
@@ -12,7 +13,7 @@ import pytest
 import torch
 
 from switchvla.policy.checkpoint import read_checkpoint
-from switchvla.train import main, prepare_overrides
+from switchvla.train import TrainSettings, learning_rate, main, prepare_overrides
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -46,6 +47,56 @@ def test_overrides_add_the_policy_and_train_groups():
         "+policy=switchvla",
         "+train=cpu",
     ]
+
+
+def settings(**changes) -> TrainSettings:
+    """A complete train config without the schedule keys, as runs before them wrote it."""
+    base = dict(
+        name="t",
+        steps=100,
+        batch_size=4,
+        lr=1e-3,
+        weight_decay=0.0,
+        betas=[0.9, 0.95],
+        warmup_steps=5,
+        grad_clip=1.0,
+        ema_decay=0.99,
+        bf16=False,
+        device="cpu",
+        threads=1,
+        seed=0,
+        holdout_fraction=0.2,
+        split_seed=0,
+        eval_every=10,
+        eval_samples=8,
+        checkpoint_every=10,
+        run_dir=None,
+    )
+    return TrainSettings.from_dict({**base, **changes})
+
+
+def test_constant_lr_warms_up_then_holds():
+    constant = settings()  # configs without the schedule keys (older runs) stay constant
+    assert learning_rate(constant, 0) == pytest.approx(2e-4)
+    assert [learning_rate(constant, s) for s in (4, 50, 99, 500)] == [1e-3] * 4
+
+
+def test_cosine_lr_falls_from_lr_to_lr_min_at_the_last_step():
+    cosine = settings(steps=105, lr_schedule="cosine", lr_min=1e-5)
+    rates = [learning_rate(cosine, s) for s in range(106)]
+    assert rates[0] == pytest.approx(2e-4) and rates[5] == pytest.approx(1e-3)
+    assert all(a > b for a, b in itertools.pairwise(rates[5:]))
+    assert rates[105] == pytest.approx(1e-5)
+    assert rates[55] == pytest.approx(1e-5 + 0.5 * (1e-3 - 1e-5), rel=1e-6)
+
+
+def test_bad_schedule_names_the_field_and_the_valid_values():
+    with pytest.raises(
+        ValueError, match=r"train.lr_schedule 'linear'; valid: \['constant', 'cosine'\]"
+    ):
+        settings(lr_schedule="linear")
+    with pytest.raises(ValueError, match=r"train\.lr_min"):
+        settings(lr_schedule="cosine", lr_min=1.0)
 
 
 def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path):
@@ -126,7 +177,7 @@ def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
     from switchvla.policy.ship import ship
 
     run = tmp_path / "run"
-    main(command(dataset_dir, run, 2))
+    main(command(dataset_dir, run, 2, "train.lr_schedule=cosine", "train.lr_min=1e-5"))
     dest = ship(run, tmp_path / "checkpoints" / "demo")
     assert sorted(p.name for p in dest.iterdir()) == [
         "MODEL_CARD.md",
@@ -138,6 +189,7 @@ def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
     assert read_checkpoint(dest / "policy.pt").step == 2
     card = (dest / "MODEL_CARD.md").read_text()
     assert "2 steps x batch 4 = 8 samples" in card
+    assert "then cosine to 1e-05 at step 2" in card
     assert "behavior accuracy" in card and "policy=switchvla" in card
     with pytest.raises(FileNotFoundError, match="no policy checkpoint"):
         ship(tmp_path / "nothing", tmp_path / "x")
