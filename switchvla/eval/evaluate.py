@@ -186,6 +186,27 @@ def run_trials(
     return records
 
 
+def switch_reached(records: list[dict]) -> tuple[dict[str, float], dict[str, float]]:
+    """Per switch phase: how often A got to the switch, and success among those trials.
+
+    The paper's rate multiplies both; apart they tell a policy that cannot do A (a single-task
+    weakness) from one that does A and then fails the switch.
+    """
+    reached: dict[str, list[bool]] = defaultdict(list)
+    given: dict[str, list[bool]] = defaultdict(list)
+    for record in records:
+        if record["case"] in ("none", "long") or not record.get("stages"):
+            continue
+        got_there = bool(record["stages"][0]["reached"])
+        reached[record["case"]].append(got_there)
+        if got_there:
+            given[record["case"]].append(bool(record["success"]))
+    return (
+        {case: float(np.mean(v)) for case, v in reached.items()},
+        {case: float(np.mean(v)) for case, v in given.items()},
+    )
+
+
 def summarize(records: list[dict]) -> dict:
     """Rates in [0, 1]: per case (none/early/mid/late/time), per scenario, long per length."""
     by_case: dict[str, list[bool]] = defaultdict(list)
@@ -206,6 +227,7 @@ def summarize(records: list[dict]) -> dict:
             by_case[case].append(bool(record["success"]))
         if not record["success"] and record["failure"]:
             failures[record["failure"]] += 1
+    reached, given = switch_reached(records)
     long_rates = {}
     for name, rows in long.items():
         matrix = np.array(rows, dtype=float)
@@ -213,6 +235,8 @@ def summarize(records: list[dict]) -> dict:
     return {
         "success": {case: float(np.mean(v)) for case, v in by_case.items()},
         "long": long_rates,
+        "reached_switch": reached,
+        "success_given_reached": given,
         "per_scenario": {name: float(np.mean(v)) for name, v in by_scenario.items()},
         "failures": dict(failures),
         "trials": len(records),

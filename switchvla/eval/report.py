@@ -28,10 +28,18 @@ def _percent(rate: float | None) -> str:
 
 
 def case_table(policy: str, summary: dict) -> tuple[str, list[list[str]]]:
-    """One row per policy: success (%) with no switch and per switch phase (Table 1 layout)."""
+    """Success (%) with no switch and per switch phase (Table 1 layout), then two rows that
+    split each switch rate: A reached the switch, and success among the trials that did."""
     header = ["Method", *(CASE_TITLES[c] for c in CASES)]
-    row = [policy, *(_percent(summary["success"].get(c)) for c in CASES)]
-    return _markdown(header, [row]), [header, row]
+    rows = [[policy, *(_percent(summary["success"].get(c)) for c in CASES)]]
+    for key, title in (
+        ("reached_switch", "A reached the switch"),
+        ("success_given_reached", "success when A reached it"),
+    ):
+        rates = summary.get(key) or {}
+        if rates:
+            rows.append([f"{policy}: {title}", *(_percent(rates.get(c)) for c in CASES)])
+    return _markdown(header, rows), [header, *rows]
 
 
 def pair_table(summary: dict) -> tuple[str, list[list[str]]]:

@@ -142,3 +142,41 @@ def test_the_judge_reads_target_distance_and_displacement_for_the_step_log():
     judge.update(frames[0])
     assert np.isclose(judge.target_displacement(frames[-1]), 0.05)
     assert np.isclose(judge.distance_to_target(frames[-1]), 0.05)
+
+
+def test_switch_rates_split_into_reaching_the_switch_and_success_after_it():
+    from switchvla.eval.evaluate import summarize
+    from switchvla.eval.report import case_table
+
+    def record(case, reached, success):
+        stages = [{"reached": reached}] + ([{"reached": success}] if reached else [])
+        return {
+            "scenario": f"R1.1->R1.2:{case}",
+            "case": case,
+            "tasks": ["a", "b"],
+            "success": success,
+            "stages": stages,
+            "accumulated": [],
+            "failure": None if success else "halt",
+            "unsafe_commands_executed": 0,
+            "collisions": 0,
+        }
+
+    records = [
+        record("mid", True, True),
+        record("mid", True, False),
+        record("mid", False, False),  # A never got to the switch: not a switching failure
+        record("mid", False, False),
+        record("late", True, True),
+    ]
+    summary = summarize(records)
+    assert summary["success"] == {"mid": 0.25, "late": 1.0}
+    assert summary["reached_switch"] == {"mid": 0.5, "late": 1.0}
+    assert summary["success_given_reached"] == {"mid": 0.5, "late": 1.0}
+    _, rows = case_table("p", summary)
+    assert rows[1] == ["p", "-", "-", "25.0", "100.0"]
+    assert rows[2] == ["p: A reached the switch", "-", "-", "50.0", "100.0"]
+    assert rows[3] == ["p: success when A reached it", "-", "-", "50.0", "100.0"]
+    # a suite without switches keeps the one-row table
+    single = summarize([{**record("none", True, True), "case": "none", "stages": [{}]}])
+    assert single["reached_switch"] == {} and len(case_table("p", single)[1]) == 2
