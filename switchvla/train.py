@@ -63,7 +63,7 @@ log = logging.getLogger("switchvla.train")
 EXTRA_KEYS = ("dataset",)
 GROUPS = {"policy": "switchvla", "train": "default"}
 #: constant: the paper's (appendix A.4); cosine: half a cosine from `lr` down to `lr_min` at
-#: `steps`, which settles the weights the last steps end on instead of leaving them at full lr.
+#: `steps` (on workstation2 it lowered held-out error and did worse closed loop; policy README).
 LR_SCHEDULES = ("constant", "cosine")
 
 
