@@ -6,7 +6,10 @@ so a killed collection resumes without duplicates. Seeds are `--seed-base + k`; 
 expert fails on is logged and skipped. `--noise-sigma` perturbs the executed commands and
 records the plan (DART; `switchvla/expert/noise.py`). `--prelude-fraction p` starts a fraction p
 of the demonstrations where another task left the scene (the expert performs that task first,
-unrecorded; `choose_prelude` in `switchvla/expert/recorder.py`). `--region-scale s` widens every
+unrecorded; `choose_prelude` in `switchvla/expert/recorder.py`). `--miss-fraction p` starts a
+fraction p of the pick demonstrations after a missed grasp of their own object (the gripper
+closed beside it, unrecorded; `choose_miss`), so that they show the retry and that a gripper
+closed on nothing is not in contact. `--region-scale s` widens every
 object's placement region s times (evaluations keep the scene's), so that objects at the edge
 of the evaluated region lie inside the data. Per-task home poses (the mean first
 action of each task's demonstrations) are stored with the dataset.
@@ -34,7 +37,11 @@ _WORKER: dict = {}
 
 
 def _init_worker(
-    overrides: list[str], noise=None, prelude_fraction: float = 0.0, region_scale: float = 1.0
+    overrides: list[str],
+    noise=None,
+    prelude_fraction: float = 0.0,
+    region_scale: float = 1.0,
+    miss_fraction: float = 0.0,
 ) -> None:
     exit_with_parent()
     from switchvla.expert.solver import PlacoArmSolver
@@ -49,6 +56,7 @@ def _init_worker(
         noise=noise,
         prelude_fraction=prelude_fraction,
         region_scale=region_scale,
+        miss_fraction=miss_fraction,
     )
 
 
@@ -56,6 +64,7 @@ def _record(job: tuple[str, int]):
     from switchvla.expert.motion import UnreachableError
     from switchvla.expert.recorder import (
         DemonstrationFailed,
+        choose_miss,
         choose_prelude,
         record_demonstration,
     )
@@ -73,10 +82,13 @@ def _record(job: tuple[str, int]):
             _WORKER["solver"],
             noise=_WORKER["noise"],
             prelude=choose_prelude(task, config.tasks, seed, _WORKER["prelude_fraction"]),
+            miss=choose_miss(task, seed, _WORKER["miss_fraction"]),
         )
         # How the dataset was collected, for its model cards (`switchvla.policy.ship`).
         if _WORKER["prelude_fraction"]:
             episode.extras["prelude_fraction"] = _WORKER["prelude_fraction"]
+        if _WORKER["miss_fraction"]:
+            episode.extras["miss_fraction"] = _WORKER["miss_fraction"]
         if _WORKER["region_scale"] != 1.0:
             episode.extras["region_scale"] = _WORKER["region_scale"]
         return job, episode, None
@@ -126,6 +138,12 @@ def main(argv: list[str] | None = None) -> int:
         help="start this fraction of demonstrations after another task, done unrecorded",
     )
     parser.add_argument(
+        "--miss-fraction",
+        type=float,
+        default=0.0,
+        help="start this fraction of pick demonstrations after a missed grasp, done unrecorded",
+    )
+    parser.add_argument(
         "--region-scale",
         type=float,
         default=1.0,
@@ -139,6 +157,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--episodes-per-task and --workers must be at least 1")
     if not 0.0 <= args.prelude_fraction <= 1.0:
         parser.error(f"--prelude-fraction must be in [0, 1], got {args.prelude_fraction}")
+    if not 0.0 <= args.miss_fraction <= 1.0:
+        parser.error(f"--miss-fraction must be in [0, 1], got {args.miss_fraction}")
     if args.region_scale <= 0:
         parser.error(f"--region-scale must be positive, got {args.region_scale}")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
@@ -208,10 +228,16 @@ def main(argv: list[str] | None = None) -> int:
             args.workers,
             mp_context=context,
             initializer=_init_worker,
-            initargs=(overrides, noise, args.prelude_fraction, args.region_scale),
+            initargs=(
+                overrides,
+                noise,
+                args.prelude_fraction,
+                args.region_scale,
+                args.miss_fraction,
+            ),
         )
     else:
-        _init_worker(overrides, noise, args.prelude_fraction, args.region_scale)
+        _init_worker(overrides, noise, args.prelude_fraction, args.region_scale, args.miss_fraction)
     futures: set = set()
     ready: list = []
 
@@ -270,13 +296,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def _store_home_poses(writer, root: Path, tasks) -> None:
     """Home pose of a task = the mean first action of its demonstrations (paper, sec. 3.4)."""
-    from switchvla.data.lerobot_reader import DatasetReader
+    from switchvla.data.lerobot_reader import DatasetReader, first_actions
 
     reader = DatasetReader(root)
-    actions = reader.arrays.action
-    firsts: dict[str, list[np.ndarray]] = {}
-    for info in reader.episodes:
-        firsts.setdefault(info.task, []).append(actions[info.from_index])
+    firsts = first_actions(reader.episodes, reader.arrays.action)
     writer.write_home_poses({task: np.mean(rows, axis=0).tolist() for task, rows in firsts.items()})
 
 

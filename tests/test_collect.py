@@ -92,5 +92,42 @@ def test_start_state_settings_are_recorded_and_reach_the_model_card(tmp_path):
     assert (settings.prelude_fraction, settings.region_scale, settings.preludes) == (1.0, 1.2, 1)
     assert "1 start after another task" in dataset_summary(str(out), settings)
     assert collect_command("workstation1", str(out), settings).endswith(
-        "--prelude-fraction 1.0 --region-scale 1.2"
+        "--episodes-per-task 1 --out "
+        f"{out} --workers 2 --prelude-fraction 1.0 --region-scale 1.2 --tasks cookie_to_plate"
+    )
+
+
+def test_a_demonstration_after_a_missed_grasp_starts_closed_on_nothing_beside_the_object(
+    tmp_path,
+):
+    """`--miss-fraction 1`: the lemon demonstration starts with the gripper closed beside the
+    lemon (contact 0), the expert opens, grasps and places it; the card says how."""
+    from switchvla.config import load_config
+    from switchvla.policy.ship import collect_command, collection_settings, dataset_summary
+
+    out = tmp_path / "missed"
+    run = collect(
+        out, "--tasks", "R1.1", "--episodes-per-task", "1", "--miss-fraction", "1.0",
+        "--seed-base", "3",
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    reader = DatasetReader(out)
+    (info,) = reader.episodes
+    miss = info.extras["miss"]
+    assert 0.012 <= miss["clearance"] <= 0.03 and miss["side"] in (-1, 1)
+    episode = reader.load_episode(0)
+    robot = load_config(["scene=workstation1"]).robot
+    gripper = robot.gripper_index(robot.arm_index(info.arm))
+    open_width = robot.command_upper[gripper]
+    assert episode.state[0, gripper] < 0.3 * open_width  # closed ...
+    assert episode.contact_state[0] == 0  # ... on nothing
+    assert episode.action[:10, gripper].max() > 0.9 * open_width  # the retry opens first
+    assert episode.contact_state.max() == 1 and episode.phase[-1] == 2  # then grasps, places
+    lemon = episode.object_poses["lemon"][:, :2]
+    assert np.linalg.norm(lemon[-1] - lemon[0]) > 0.05  # carried away from where it stood
+    settings = collection_settings(str(out))
+    assert (settings.miss_fraction, settings.misses, settings.seed_base) == (1.0, 1, 3)
+    assert "1 start after a missed grasp" in dataset_summary(str(out), settings)
+    assert collect_command("workstation1", str(out), settings).endswith(
+        "--miss-fraction 1.0 --tasks lemon_to_plate --seed-base 3"
     )

@@ -334,6 +334,19 @@ class DatasetReader:
         return self.tasks.index(instruction)
 
 
+def first_actions(episodes, actions: np.ndarray) -> dict[str, list[np.ndarray]]:
+    """Each task's demonstrations' first actions, from which its home pose is the mean.
+
+    Demonstrations recorded after a missed grasp (`extras["miss"]`) start beside the object,
+    not at home; they are left out unless a task has no other."""
+    firsts: dict[str, list[np.ndarray]] = {}
+    after_miss: dict[str, list[np.ndarray]] = {}
+    for info in episodes:
+        rows = after_miss if "miss" in info.extras else firsts
+        rows.setdefault(info.task, []).append(actions[info.from_index])
+    return {**after_miss, **firsts}
+
+
 def _read_json(path: Path) -> dict[str, Any]:
     if not path.is_file():
         raise DatasetError(path, "file missing")

@@ -1,6 +1,7 @@
 """Recording one demonstration: the expert performs one task from reset to rest at home,
 optionally after performing another task unrecorded (a prelude), so that the demonstration
-starts where that task left the scene."""
+starts where that task left the scene, and optionally after a missed grasp of its own target
+(unrecorded), so that it shows the retry."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from switchvla.config import AppConfig
 from switchvla.data.episode import EpisodeRecord
 from switchvla.expert.noise import ExecutionNoise, NoiseSettings
 from switchvla.expert.oracle import ScriptedExpert
+from switchvla.expert.scripts import GraspMiss, TaskScripts, Variation
 from switchvla.expert.solver import PlacoArmSolver
 from switchvla.sim.env import WorkstationEnv
 from switchvla.tasks.monitor import TaskMonitor
@@ -42,6 +44,46 @@ def choose_prelude(
         return None
     others = [t for t in tasks if t.target != task.target]
     return others[int(rng.integers(len(others)))] if others else None
+
+
+def choose_miss(task: TaskSpec, seed: int, fraction: float) -> GraspMiss | None:
+    """The missed grasp performed unrecorded before the demonstration of `task` with seed
+    `seed`, or None. With probability `fraction` (drawn from the seed: resumable) for pick
+    tasks; the others have no top grasp to miss."""
+    if not 0.0 <= fraction <= 1.0:
+        raise ValueError(f"miss fraction must be in [0, 1], got {fraction}")
+    rng = np.random.default_rng([seed, 4])
+    if task.kind != "pick_place" or fraction == 0.0 or rng.random() >= fraction:
+        return None
+    return GraspMiss.sample(rng)
+
+
+def perform_miss(
+    env: WorkstationEnv,
+    config: AppConfig,
+    task: TaskSpec,
+    obs,
+    solver: PlacoArmSolver,
+    seed: int,
+    miss: GraspMiss,
+):
+    """Close the gripper beside `task`'s target (`TaskScripts.missed_pick`); the last
+    observation. Raises `DemonstrationFailed` if the fingers caught or tipped the object."""
+    scripts = TaskScripts(config.robot, config.scene, solver)
+    variation = Variation.sample(np.random.default_rng([seed, 5]))
+    plan = scripts.missed_pick(task, obs, obs.joint_positions.copy(), variation, miss)
+    before = obs.object_poses[task.target].copy()
+    for target in plan:
+        obs = env.step(target)
+    for _ in range(REST_FRAMES):
+        obs = env.step(plan[-1])
+    moved = float(np.linalg.norm(obs.object_poses[task.target][:3] - before[:3]))
+    if task.target in obs.gripper_contacts[task.arm] or moved > 0.01:
+        raise DemonstrationFailed(
+            f"missed grasp of {task.name} seed {seed}: the fingers met the object "
+            f"(moved {moved * 100:.1f} cm)"
+        )
+    return obs
 
 
 def perform_unrecorded(
@@ -84,15 +126,20 @@ def record_demonstration(
     solver: PlacoArmSolver,
     noise: NoiseSettings | None = None,
     prelude: TaskSpec | None = None,
+    miss: GraspMiss | None = None,
 ) -> EpisodeRecord:
     """One episode. With `noise` the executed commands are perturbed and the recorded action
     is the expert's plan (`switchvla.expert.noise`); without, the executed command is recorded.
-    With `prelude` the expert first performs that task, unrecorded and without noise."""
+    With `prelude` the expert first performs that task, unrecorded and without noise; with
+    `miss` it then closes the gripper beside the target, unrecorded, and the recording starts
+    there (gripper closed on nothing, contact 0)."""
     obs = env.reset(seed)
     if prelude is not None:
         if prelude.target == task.target:
             raise ValueError(f"prelude {prelude.name!r} acts on {task.name!r}'s target")
         obs = perform_unrecorded(env, config, prelude, obs, solver, seed)
+    if miss is not None:
+        obs = perform_miss(env, config, task, obs, solver, seed, miss)
     expert = ScriptedExpert(config.robot, config.scene, solver, np.random.default_rng(seed))
     expert.start(task, obs)
     perturb = None
@@ -159,5 +206,6 @@ def record_demonstration(
             "kind": task.kind,
             **({} if noise is None else {"noise": asdict(noise)}),
             **({} if prelude is None else {"prelude": prelude.name}),
+            **({} if miss is None else {"miss": asdict(miss)}),
         },
     )

@@ -8,6 +8,7 @@ where it was taken from, release, then advance.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +55,24 @@ class Variation:
         )
 
 
+@dataclass(frozen=True)
+class GraspMiss:
+    """Where a missed top grasp closes: `clearance` m beyond the object's extent along the
+    hand's x axis, on the `side` (+1 or -1) of it, then lifted `lift` m."""
+
+    clearance: float
+    side: int
+    lift: float
+
+    @staticmethod
+    def sample(rng: np.random.Generator) -> GraspMiss:
+        return GraspMiss(
+            clearance=float(rng.uniform(0.012, 0.03)),
+            side=1 if rng.random() < 0.5 else -1,
+            lift=float(rng.uniform(0.0, 0.12)),
+        )
+
+
 class TaskScripts:
     """Builds plans for the tasks of one scene."""
 
@@ -81,6 +100,13 @@ class TaskScripts:
         """Top grasp, carry, place. The hand yaw nearest the current one is tried first; the
         other equivalent grasps (yaw + pi, and +-pi/2 for round objects) when the IK cannot
         follow it (a wrist bent towards its own fingers, a joint at its limit)."""
+        return self._with_top_grasp_yaw(
+            task, obs, start, lambda yaw: self._pick_place_with(task, obs, start, v, yaw)
+        )
+
+    def _with_top_grasp_yaw(self, task, obs, start, build: Callable[[float], np.ndarray]):
+        """`build(yaw)` for the top-grasp yaw nearest the hand's current one, or for the other
+        equivalent yaws (yaw + pi, and +-pi/2 for round objects) when the IK cannot follow it."""
         arm = self.robot.arm_index(task.arm)
         obj = self.scene.object(task.target)
         yaw = closing_yaw(
@@ -89,13 +115,24 @@ class TaskScripts:
         turns = (0.0, np.pi) if obj.shape == "box" else (0.0, np.pi, 0.5 * np.pi, -0.5 * np.pi)
         for k, turn in enumerate(turns):
             try:
-                return self._pick_place_with(task, obs, start, v, arm, yaw + turn)
+                return build(yaw + turn)
             except UnreachableError:
                 if k == len(turns) - 1:
                     raise
         raise AssertionError("unreachable")
 
-    def _pick_place_with(self, task, obs, start, v: Variation, arm: int, yaw: float) -> np.ndarray:
+    def _descend_and_close(
+        self, b: MotionBuilder, arm: int, rotation: np.ndarray, grasp: np.ndarray, v: Variation
+    ) -> None:
+        """Open, reach above the grasp point, descend straight onto it, close, settle."""
+        b.gripper(arm, self.open_width, 2)
+        b.reach(pose(rotation, grasp + [0.0, 0.0, v.approach_height]), arm)
+        b.line(pose(rotation, grasp), arm)
+        b.gripper(arm, self.closed_width)
+        b.hold(v.settle_steps)
+
+    def _pick_place_with(self, task, obs, start, v: Variation, yaw: float) -> np.ndarray:
+        arm = self.robot.arm_index(task.arm)
         obj = self.scene.object(task.target)
         plate = self.scene.object(task.destination)
         object_pose = obs.object_poses[task.target]
@@ -108,11 +145,7 @@ class TaskScripts:
         place = np.array([*spot, plate_pose[2] + plate.size[1] + obj.half_height + 0.012])
         up = np.array([0.0, 0.0, 1.0])
         b = self._builder(start, v)
-        b.gripper(arm, self.open_width, 2)
-        b.reach(pose(rotation, grasp + v.approach_height * up), arm)
-        b.line(pose(rotation, grasp), arm)
-        b.gripper(arm, self.closed_width)
-        b.hold(v.settle_steps)
+        self._descend_and_close(b, arm, rotation, grasp, v)
         # Carry high enough to clear everything standing on the table, on a straight line (a
         # joint-space move between two poses at one height can sag into what lies between).
         carry = max(grasp[2], place[2]) + v.lift_height
@@ -125,6 +158,35 @@ class TaskScripts:
         b.line(pose(place_rotation, place + 0.10 * up), arm)
         b.joints(self.robot.home_command, arm)
         return b.result()
+
+    def missed_pick(
+        self, task: TaskSpec, obs: Observation, start: np.ndarray, v: Variation, miss: GraspMiss
+    ) -> np.ndarray:
+        """A top grasp that closes on nothing beside the object, then lifts `miss.lift` m.
+
+        The state a learned policy is in after a grasp point off by a few centimetres: what
+        follows it in a demonstration (open, re-approach, grasp) is the retry no clean
+        demonstration shows. The hand is shifted along its own x axis, the fingers' width
+        direction, past the object's extent there, so the fingers come down beside it and
+        not on it."""
+        if task.kind != "pick_place":
+            raise ValueError(f"a missed grasp needs a pick_place task, not {task.kind!r}")
+        obj = self.scene.object(task.target)
+        extent = obj.size[0]  # boxes lie along the hand's x axis; round objects: the radius
+
+        def build(yaw: float) -> np.ndarray:
+            arm = self.robot.arm_index(task.arm)
+            rotation = top_down(yaw)
+            side = miss.side * rotation[:3, 0]
+            grasp = obs.object_poses[task.target][:3] + [0.0, 0.0, grasp_height(obj)]
+            grasp = grasp + (extent + miss.clearance) * side
+            b = self._builder(start, v)
+            self._descend_and_close(b, arm, rotation, grasp, v)
+            if miss.lift > 0:
+                b.line(pose(rotation, grasp + [0.0, 0.0, miss.lift]), arm)
+            return b.result()
+
+        return self._with_top_grasp_yaw(task, obs, start, build)
 
     def _slide_open(self, task, obs, start, v: Variation) -> np.ndarray:
         arm = self.robot.arm_index(task.arm)

@@ -17,6 +17,7 @@ import torch
 
 from control.home_poses import HomePoses
 from control.trajectory import PathLimits
+from switchvla.data.lerobot_reader import first_actions
 from switchvla.data.union import DatasetUnion
 from switchvla.policy.configuration_switchvla import SwitchVLAConfig
 from switchvla.policy.frame_cache import open_frame_caches
@@ -186,10 +187,8 @@ class TrainingData:
         stored = self.reader.home_poses
         if all(name in stored for name in self.tasks.names):
             return HomePoses({n: stored[n] for n in self.tasks.names}, limits)
-        first: dict[str, list[np.ndarray]] = {}
-        for episode in self.reader.episodes:
-            first.setdefault(episode.task, []).append(self.arrays.action[episode.from_index])
-        return HomePoses.from_episodes(first, limits)
+        firsts = first_actions(self.reader.episodes, self.arrays.action)
+        return HomePoses.from_episodes(firsts, limits)
 
     def frames_of(self, episodes: list[int]) -> np.ndarray:
         if not episodes:

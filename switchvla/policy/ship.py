@@ -18,6 +18,7 @@ import csv
 import json
 import shutil
 import sys
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,6 +46,11 @@ class Collection:
     prelude_fraction: float = 0.0
     region_scale: float = 1.0
     preludes: int = 0  # episodes that start after another task
+    miss_fraction: float = 0.0
+    misses: int = 0  # episodes that start after a missed grasp
+    episodes_per_task: int = 50
+    tasks: tuple[str, ...] = ()  # the collected tasks, in order of first appearance
+    seed_base: int = 0
 
 
 def dataset_list(value) -> list[str]:
@@ -72,11 +78,17 @@ def collection_settings(dataset: str | None) -> Collection:
     if not episodes:
         return Collection()
     first = episodes[0].extras
+    counts = Counter(e.task for e in episodes)
     return Collection(
         noise=first.get("noise"),
         prelude_fraction=float(first.get("prelude_fraction", 0.0)),
         region_scale=float(first.get("region_scale", 1.0)),
         preludes=sum("prelude" in e.extras for e in episodes),
+        miss_fraction=float(first.get("miss_fraction", 0.0)),
+        misses=sum("miss" in e.extras for e in episodes),
+        episodes_per_task=max(counts.values()),
+        tasks=tuple(counts),
+        seed_base=min(e.seed for e in episodes),
     )
 
 
@@ -96,6 +108,8 @@ def dataset_summary(dataset: str | None, collection: Collection) -> str:
         )
     if collection.preludes:
         notes.append(f"{collection.preludes} start after another task was done (unrecorded)")
+    if collection.misses:
+        notes.append(f"{collection.misses} start after a missed grasp of their object (unrecorded)")
     if collection.region_scale != 1.0:
         notes.append(f"objects placed in regions {collection.region_scale} x the scene's")
     return (
@@ -115,12 +129,27 @@ def collect_command(scene: str, dataset: str, collection: Collection) -> str:
     )
     if collection.prelude_fraction:
         flags += f" --prelude-fraction {collection.prelude_fraction}"
+    if collection.miss_fraction:
+        flags += f" --miss-fraction {collection.miss_fraction}"
     if collection.region_scale != 1.0:
         flags += f" --region-scale {collection.region_scale}"
+    if collection.tasks and set(collection.tasks) != set(task_names(scene)):
+        flags += " --tasks " + " ".join(collection.tasks)
+    if collection.seed_base:
+        flags += f" --seed-base {collection.seed_base}"
     return (
-        f"python -m switchvla.collect --scene {scene} --episodes-per-task 50 --out {dataset} "
-        f"--workers 2{flags}"
+        f"python -m switchvla.collect --scene {scene} "
+        f"--episodes-per-task {collection.episodes_per_task} --out {dataset} --workers 2{flags}"
     )
+
+
+def task_names(scene: str) -> list[str]:
+    """The tasks of a scene's config ([] for a scene that is not configured here)."""
+    from switchvla.config import group_choices, load_config
+
+    if scene not in group_choices("scene"):
+        return []
+    return [task.name for task in load_config([f"scene={scene}"]).tasks]
 
 
 def sampler_summary(policy) -> str:

@@ -1,11 +1,14 @@
 """Demonstrations that start from more of the states a policy meets: where another task left
-the scene (`--prelude-fraction`), or from wider placement regions (`--region-scale`)."""
+the scene (`--prelude-fraction`), after a missed grasp (`--miss-fraction`), or from wider
+placement regions (`--region-scale`)."""
 
 import numpy as np
 import pytest
 
 from switchvla.config import load_config
-from switchvla.expert.recorder import choose_prelude, record_demonstration
+from switchvla.data.lerobot_reader import first_actions
+from switchvla.expert.recorder import choose_miss, choose_prelude, record_demonstration
+from switchvla.expert.scripts import GraspMiss, TaskScripts, Variation
 from switchvla.expert.solver import PlacoArmSolver
 from switchvla.tasks.spec import find_task
 from tests.conftest import make_env
@@ -29,6 +32,53 @@ def test_the_prelude_is_drawn_from_the_seed_at_the_asked_rate_and_never_on_the_s
         assert prelude is not None and prelude.target != t.target
     with pytest.raises(ValueError, match="fraction"):
         choose_prelude(task, WS2.tasks, 0, 1.5)
+
+
+def test_a_miss_is_drawn_from_the_seed_at_the_asked_rate_and_only_for_picks():
+    gum = find_task(WS2.tasks, "red_gum_to_plate")
+    push = find_task(WS2.tasks, "push_plate")
+    assert all(choose_miss(gum, s, 0.0) is None for s in range(50))
+    assert all(choose_miss(push, s, 1.0) is None for s in range(50))  # no top grasp to miss
+    chosen = [choose_miss(gum, s, 0.25) for s in range(400)]
+    assert 0.18 < np.mean([c is not None for c in chosen]) < 0.32
+    assert [choose_miss(gum, s, 0.25) for s in range(400)] == chosen  # resumable
+    misses = [c for c in chosen if c is not None]
+    assert {m.side for m in misses} == {-1, 1}
+    assert all(0.012 <= m.clearance <= 0.03 and 0.0 <= m.lift <= 0.12 for m in misses)
+    with pytest.raises(ValueError, match="miss fraction"):
+        choose_miss(gum, 0, -0.1)
+
+
+def test_a_missed_pick_needs_a_pick_task():
+    scripts = TaskScripts(WS2.robot, WS2.scene, solver=None)
+    with pytest.raises(ValueError, match="pick_place"):
+        scripts.missed_pick(
+            find_task(WS2.tasks, "push_plate"),
+            obs=None,
+            start=WS2.robot.home_command,
+            v=Variation.sample(np.random.default_rng(0)),
+            miss=GraspMiss(0.02, 1, 0.0),
+        )
+
+
+def test_home_poses_leave_out_demonstrations_that_start_after_a_miss():
+    """A home pose is the mean first action; a demonstration after a miss starts beside the
+    object, so it only counts for a task that has no other."""
+
+    class Info:
+        def __init__(self, task, start, extras):
+            self.task, self.from_index, self.extras = task, start, extras
+
+    actions = np.arange(4, dtype=float)[:, None] * np.ones((1, 3))
+    episodes = [
+        Info("a", 0, {}),
+        Info("a", 1, {"miss": {"clearance": 0.02}}),
+        Info("a", 2, {}),
+        Info("b", 3, {"miss": {"clearance": 0.02}}),
+    ]
+    firsts = first_actions(episodes, actions)
+    np.testing.assert_allclose(np.mean(firsts["a"], axis=0), [1.0, 1.0, 1.0])  # rows 0 and 2
+    np.testing.assert_allclose(firsts["b"], [[3.0, 3.0, 3.0]])
 
 
 @pytest.mark.slow
@@ -55,6 +105,7 @@ def test_a_demonstration_after_the_plate_was_pushed_starts_there_and_succeeds():
     ("flag", "value", "message"),
     [
         ("--prelude-fraction", "1.5", "--prelude-fraction must be in [0, 1]"),
+        ("--miss-fraction", "2", "--miss-fraction must be in [0, 1]"),
         ("--region-scale", "0", "--region-scale must be positive"),
     ],
 )
