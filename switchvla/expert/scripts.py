@@ -97,16 +97,15 @@ class TaskScripts:
         return plan[task.kind](task, obs, start, variation)
 
     def _pick_place(self, task, obs, start, v: Variation) -> np.ndarray:
-        """Top grasp, carry, place. The hand yaw nearest the current one is tried first; the
-        other equivalent grasps (yaw + pi, and +-pi/2 for round objects) when the IK cannot
-        follow it (a wrist bent towards its own fingers, a joint at its limit)."""
+        """Top grasp, carry, place."""
         return self._with_top_grasp_yaw(
             task, obs, start, lambda yaw: self._pick_place_with(task, obs, start, v, yaw)
         )
 
     def _with_top_grasp_yaw(self, task, obs, start, build: Callable[[float], np.ndarray]):
         """`build(yaw)` for the top-grasp yaw nearest the hand's current one, or for the other
-        equivalent yaws (yaw + pi, and +-pi/2 for round objects) when the IK cannot follow it."""
+        equivalent yaws (yaw + pi, and +-pi/2 for round objects) when the IK cannot follow it
+        (a wrist bent towards its own fingers, a joint at its limit)."""
         arm = self.robot.arm_index(task.arm)
         obj = self.scene.object(task.target)
         yaw = closing_yaw(
