@@ -223,21 +223,13 @@ def main(argv: list[str] | None = None) -> int:
 
     context = mp.get_context("spawn")
     executor = None
+    worker_args = (overrides, noise, args.prelude_fraction, args.region_scale, args.miss_fraction)
     if args.workers > 1:
         executor = ProcessPoolExecutor(
-            args.workers,
-            mp_context=context,
-            initializer=_init_worker,
-            initargs=(
-                overrides,
-                noise,
-                args.prelude_fraction,
-                args.region_scale,
-                args.miss_fraction,
-            ),
+            args.workers, mp_context=context, initializer=_init_worker, initargs=worker_args
         )
     else:
-        _init_worker(overrides, noise, args.prelude_fraction, args.region_scale, args.miss_fraction)
+        _init_worker(*worker_args)
     futures: set = set()
     ready: list = []
 

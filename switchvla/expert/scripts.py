@@ -170,15 +170,14 @@ class TaskScripts:
         not on it."""
         if task.kind != "pick_place":
             raise ValueError(f"a missed grasp needs a pick_place task, not {task.kind!r}")
+        arm = self.robot.arm_index(task.arm)
         obj = self.scene.object(task.target)
         extent = obj.size[0]  # boxes lie along the hand's x axis; round objects: the radius
+        centre = obs.object_poses[task.target][:3] + [0.0, 0.0, grasp_height(obj)]
 
         def build(yaw: float) -> np.ndarray:
-            arm = self.robot.arm_index(task.arm)
             rotation = top_down(yaw)
-            side = miss.side * rotation[:3, 0]
-            grasp = obs.object_poses[task.target][:3] + [0.0, 0.0, grasp_height(obj)]
-            grasp = grasp + (extent + miss.clearance) * side
+            grasp = centre + (extent + miss.clearance) * miss.side * rotation[:3, 0]
             b = self._builder(start, v)
             self._descend_and_close(b, arm, rotation, grasp, v)
             if miss.lift > 0:
