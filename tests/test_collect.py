@@ -121,7 +121,13 @@ def test_a_demonstration_after_a_missed_grasp_starts_closed_on_nothing_beside_th
     open_width = robot.command_upper[gripper]
     assert episode.state[0, gripper] < 0.3 * open_width  # closed ...
     assert episode.contact_state[0] == 0  # ... on nothing
-    assert episode.action[:10, gripper].max() > 0.9 * open_width  # the retry opens first
+    # The retry opens first, slowly: the closed empty hand is in several frames, not one.
+    reopen = miss["reopen_steps"]
+    assert 10 <= reopen <= 16
+    assert episode.action[: reopen // 2, gripper].max() < 0.9 * open_width
+    assert episode.action[reopen - 1, gripper] > 0.99 * open_width
+    closed_empty = (episode.state[:, gripper] < 0.3 * open_width) & (episode.contact_state == 0)
+    assert closed_empty[:4].all()
     assert episode.contact_state.max() == 1 and episode.phase[-1] == 2  # then grasps, places
     lemon = episode.object_poses["lemon"][:, :2]
     assert np.linalg.norm(lemon[-1] - lemon[0]) > 0.05  # carried away from where it stood

@@ -8,7 +8,7 @@ advance), the labels a perfect SwitchVLA policy would predict.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import islice
 
 import numpy as np
@@ -49,12 +49,16 @@ class ScriptedExpert:
         self.behavior = FORWARD
 
     # --- commands ----------------------------------------------------------------------------
-    def start(self, task: TaskSpec, obs: Observation) -> None:
-        """Plan `task` from the current state."""
+    def start(self, task: TaskSpec, obs: Observation, open_steps: int | None = None) -> None:
+        """Plan `task` from the current state; `open_steps` sets how slowly the plan's first
+        gripper opening runs (None: the variation's)."""
         self.task = task
         self.origin = self._target_state(task, obs)
         command = self._current_command(obs)
-        plan = self.scripts.forward(task, obs, command, Variation.sample(self.rng))
+        variation = Variation.sample(self.rng)
+        if open_steps is not None:
+            variation = replace(variation, open_steps=open_steps)
+        plan = self.scripts.forward(task, obs, command, variation)
         self._queue = deque((target, FORWARD) for target in plan)
 
     def switch(self, new_task: TaskSpec, obs: Observation) -> str:

@@ -132,7 +132,8 @@ def record_demonstration(
     is the expert's plan (`switchvla.expert.noise`); without, the executed command is recorded.
     With `prelude` the expert first performs that task, unrecorded and without noise; with
     `miss` it then closes the gripper beside the target, unrecorded, and the recording starts
-    there (gripper closed on nothing, contact 0)."""
+    there (gripper closed on nothing, contact 0) and the expert reopens over
+    `miss.reopen_steps` steps."""
     obs = env.reset(seed)
     if prelude is not None:
         if prelude.target == task.target:
@@ -141,7 +142,7 @@ def record_demonstration(
     if miss is not None:
         obs = perform_miss(env, config, task, obs, solver, seed, miss)
     expert = ScriptedExpert(config.robot, config.scene, solver, np.random.default_rng(seed))
-    expert.start(task, obs)
+    expert.start(task, obs, open_steps=None if miss is None else miss.reopen_steps)
     perturb = None
     if noise is not None and noise.sigma > 0:
         arm = config.robot.arm_index(task.arm)

@@ -38,6 +38,7 @@ class Variation:
     lift_height: float = 0.14  # m the object is lifted before transport
     place_offset: tuple[float, float] = (0.0, 0.0)  # m, where on the plate
     settle_steps: int = 4  # pause after closing or opening the gripper
+    open_steps: int = 2  # steps of the plan's first gripper opening (slow after a miss)
 
     @staticmethod
     def sample(rng: np.random.Generator) -> Variation:
@@ -58,11 +59,16 @@ class Variation:
 @dataclass(frozen=True)
 class GraspMiss:
     """Where a missed top grasp closes: `clearance` m beyond the object's extent along the
-    hand's x axis, on the `side` (+1 or -1) of it, then lifted `lift` m."""
+    hand's x axis, on the `side` (+1 or -1) of it, then lifted `lift` m; the retry reopens
+    the empty hand over `reopen_steps` steps, so a demonstration shows the closed empty hand
+    for more than the one frame a 2-step opening leaves, with every action saying "open" (a
+    recorded pause instead would teach standing still with a closed hand, the very halt it is
+    meant to cure)."""
 
     clearance: float
     side: int
     lift: float
+    reopen_steps: int = 2
 
     @staticmethod
     def sample(rng: np.random.Generator) -> GraspMiss:
@@ -70,6 +76,7 @@ class GraspMiss:
             clearance=float(rng.uniform(0.012, 0.03)),
             side=1 if rng.random() < 0.5 else -1,
             lift=float(rng.uniform(0.0, 0.12)),
+            reopen_steps=int(rng.integers(10, 17)),  # drawn last: the geometry is unchanged
         )
 
 
@@ -124,7 +131,7 @@ class TaskScripts:
         self, b: MotionBuilder, arm: int, rotation: np.ndarray, grasp: np.ndarray, v: Variation
     ) -> None:
         """Open, reach above the grasp point, descend straight onto it, close, settle."""
-        b.gripper(arm, self.open_width, 2)
+        b.gripper(arm, self.open_width, v.open_steps)
         b.reach(pose(rotation, grasp + [0.0, 0.0, v.approach_height]), arm)
         b.line(pose(rotation, grasp), arm)
         b.gripper(arm, self.closed_width)
@@ -195,7 +202,7 @@ class TaskScripts:
         pulled = handle_pose(door, door.travel[0] + 0.9 * (door.travel[1] - door.travel[0]), h)
         back = np.array([-v.approach_height, 0.0, 0.0])
         b = self._builder(start, v)
-        b.gripper(arm, self.open_width, 2)
+        b.gripper(arm, self.open_width, v.open_steps)
         # A straight approach keeps the IK on one branch (a free IK jump to this pose can land
         # on a twisted posture from which the pull runs into a joint limit).
         b.line(self._shifted(at_handle, back), arm, speed=v.timing.free_speed)
@@ -222,7 +229,7 @@ class TaskScripts:
         up = np.array([0.0, 0.0, 1.0])
         straddle = self._rim_straddle(plate)
         b = self._builder(start, v)
-        b.gripper(arm, straddle, 2)
+        b.gripper(arm, straddle, v.open_steps)
         b.reach(pose(rotation, grasp + v.approach_height * up), arm)
         b.line(pose(rotation, grasp), arm)
         b.gripper(arm, self.closed_width)

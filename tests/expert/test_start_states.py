@@ -45,6 +45,7 @@ def test_a_miss_is_drawn_from_the_seed_at_the_asked_rate_and_only_for_picks():
     misses = [c for c in chosen if c is not None]
     assert {m.side for m in misses} == {-1, 1}
     assert all(0.012 <= m.clearance <= 0.03 and 0.0 <= m.lift <= 0.12 for m in misses)
+    assert all(10 <= m.reopen_steps <= 16 for m in misses)  # the retry opens slowly
     with pytest.raises(ValueError, match="miss fraction"):
         choose_miss(gum, 0, -0.1)
 
