@@ -129,6 +129,12 @@ def main(argv: list[str] | None = None) -> int:
             f"trials: {summary['trials']}, unsafe commands executed: "
             f"{summary['unsafe_commands_executed']}, collisions: {summary['collisions']}"
         )
+        corrected = dict(summary["filter_steps"])
+        steps = corrected.pop("steps", 0)
+        print(
+            f"steps the filter changed, of {steps}: "
+            + (", ".join(f"{kind} {n}" for kind, n in corrected.items()) or "none")
+        )
         print(f"logs, tables, chart and videos in {args.out}")
     return 0
 

@@ -207,6 +207,21 @@ def switch_reached(records: list[dict]) -> tuple[dict[str, float], dict[str, flo
     )
 
 
+def filter_steps(records: list[dict]) -> dict[str, int]:
+    """Control steps at which the safety filter changed the command, per kind of binding
+    constraint ("collision", "acceleration", "gripper", ...), with "steps" the steps in all.
+
+    How hard the filter worked to keep a policy inside the limits: the expert's plans need no
+    correction but gripper clipping, a learned policy's approach can lean on the table margin."""
+    counts: dict[str, int] = defaultdict(int)
+    for record in records:
+        counts["steps"] += int(record.get("steps", 0))
+        for step in record.get("log", ()):
+            for kind in {name.split(":", 1)[0] for name in step["filter_active"]}:
+                counts[kind] += 1
+    return dict(sorted(counts.items()))
+
+
 def summarize(records: list[dict]) -> dict:
     """Rates in [0, 1]: per case (none/early/mid/late/time), per scenario, long per length."""
     by_case: dict[str, list[bool]] = defaultdict(list)
@@ -242,4 +257,5 @@ def summarize(records: list[dict]) -> dict:
         "trials": len(records),
         "unsafe_commands_executed": int(sum(r["unsafe_commands_executed"] for r in records)),
         "collisions": int(sum(r["collisions"] for r in records)),
+        "filter_steps": filter_steps(records),
     }

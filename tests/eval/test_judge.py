@@ -180,3 +180,32 @@ def test_switch_rates_split_into_reaching_the_switch_and_success_after_it():
     # a suite without switches keeps the one-row table
     single = summarize([{**record("none", True, True), "case": "none", "stages": [{}]}])
     assert single["reached_switch"] == {} and len(case_table("p", single)[1]) == 2
+
+
+def test_filter_interventions_are_counted_per_constraint_kind_and_step():
+    from switchvla.eval.evaluate import summarize
+
+    def record(steps, active):
+        return {
+            "scenario": "R1.1",
+            "case": "none",
+            "tasks": ["lemon_to_plate"],
+            "success": True,
+            "stages": [{}],
+            "accumulated": [],
+            "failure": None,
+            "steps": steps,
+            "unsafe_commands_executed": 0,
+            "collisions": 0,
+            "log": [{"filter_active": names} for names in active],
+        }
+
+    finger = ["collision:right/panda_leftfinger~table", "collision:right/panda_rightfinger~table"]
+    summary = summarize(
+        [
+            record(3, [[], finger + ["gripper:left/panda_finger_joint1"], finger]),
+            record(2, [["acceleration:right/panda_joint2"], []]),
+        ]
+    )
+    # A step with two binding collision rows counts once for "collision".
+    assert summary["filter_steps"] == {"acceleration": 1, "collision": 2, "gripper": 1, "steps": 5}
