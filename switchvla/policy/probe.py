@@ -1,0 +1,153 @@
+"""`python -m switchvla.policy.probe --scene workstation1 --policy P --dataset D`
+
+Open-loop precision near the grasp. At frames shortly before each demonstration's first
+contact, the policy predicts a chunk from the recorded observation; the probe compares the
+acting arm's TCP at chunk action `--ahead` with the demonstration's, under the task's own
+instruction and under each other task's of the same arm. A closed-loop miss then reads as
+imprecision (a large own-instruction error) or as blurred tasks (the other instruction's
+prediction close to the demonstration), without running the simulator.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from robots.pinocchio_model import RobotKinematics
+from switchvla.config import AppConfig, load_config
+from switchvla.data.episode import EpisodeRecord
+from switchvla.data.lerobot_reader import DatasetReader
+from switchvla.policy.inference import SwitchVLAPolicy
+from switchvla.sim.observation import Observation
+from switchvla.tasks.spec import TaskSpec
+
+
+@dataclass(frozen=True)
+class ProbeSettings:
+    episodes_per_task: int = 6
+    before: tuple[int, ...] = (30, 15, 5)  # frames before the first contact
+    ahead: int = 12  # chunk action compared (0.8 s at 15 Hz)
+    seed: int = 0  # flow noise, the same for every prediction
+
+
+def frame_observation(episode: EpisodeRecord, t: int) -> Observation:
+    """What the policy saw at frame `t` of a recorded episode."""
+    return Observation(
+        step=t,
+        time_s=t / episode.fps,
+        images={name: frames[t] for name, frames in episode.images.items()},
+        joint_positions=episode.state[t].astype(float),
+        object_poses={name: poses[t].astype(float) for name, poses in episode.object_poses.items()},
+        articulations={},
+        gripper_contacts={},
+    )
+
+
+def predicted_action(
+    policy: SwitchVLAPolicy, obs: Observation, instruction: str, ahead: int, seed: int
+) -> np.ndarray:
+    """Chunk action `ahead` for `instruction` as the current and previous one, c_pre 0."""
+    policy.reset()
+    policy.l_pre = policy.l_cur = instruction
+    policy.generator = torch.Generator(device=policy.device).manual_seed(seed)
+    actions = policy.predict(policy.observation_inputs(obs)).actions
+    return actions[min(ahead, len(actions) - 1)]
+
+
+class TcpProbe:
+    """Open-loop TCP errors of one policy on one dataset's demonstrations."""
+
+    def __init__(self, policy: SwitchVLAPolicy, config: AppConfig, settings: ProbeSettings):
+        self.policy, self.config, self.settings = policy, config, settings
+        scene = config.scene
+        self.kinematics = RobotKinematics(config.robot, scene.world_from_table, scene.obstacles())
+
+    def tcp(self, command: np.ndarray, arm: int) -> np.ndarray:
+        self.kinematics.forward(np.asarray(command, dtype=float))
+        return self.kinematics.frame_pose(self.kinematics.tcp_frames[arm])[:3, 3]
+
+    def _rivals(self, task: TaskSpec) -> list[TaskSpec]:
+        return [t for t in self.config.tasks if t.arm == task.arm and t.name != task.name]
+
+    def run(self, reader: DatasetReader) -> dict[str, dict[str, dict[str, float]]]:
+        """task -> "frames_before_N" -> median metres: "own" (TCP error under the task's own
+        instruction) and "under <task>" (under a rival's), over the episodes probed."""
+        s = self.settings
+        errors: dict[str, dict[int, dict[str, list[float]]]] = {}
+        tasks = {t.name: t for t in self.config.tasks}
+        chosen = [
+            info
+            for name in tasks
+            for info in [e for e in reader.episodes if e.task == name][: s.episodes_per_task]
+        ]
+        for info in tqdm(chosen, desc="probe", unit="episode"):
+            task = tasks[info.task]
+            arm = self.config.robot.arm_index(task.arm)
+            episode = reader.load_episode(info.index)
+            contact = np.flatnonzero(episode.contact_state > 0)
+            if not len(contact):
+                continue  # nothing grasped (cannot happen for a successful demonstration)
+            for back in s.before:
+                t = int(contact[0]) - back
+                if t < 0:
+                    continue
+                obs = frame_observation(episode, t)
+                demo = self.tcp(episode.action[min(t + s.ahead, len(episode.action) - 1)], arm)
+                row = errors.setdefault(task.name, {}).setdefault(back, {})
+                for rival in [task, *self._rivals(task)]:
+                    action = predicted_action(self.policy, obs, rival.instruction, s.ahead, s.seed)
+                    key = "own" if rival is task else f"under {rival.name}"
+                    row.setdefault(key, []).append(
+                        float(np.linalg.norm(self.tcp(action, arm) - demo))
+                    )
+        return {
+            task: {
+                f"frames_before_{back}": {key: float(np.median(v)) for key, v in row.items()}
+                for back, row in sorted(by_back.items(), reverse=True)
+            }
+            for task, by_back in errors.items()
+        }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m switchvla.policy.probe",
+        description=__doc__.split("\n\n", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--scene", default="workstation1")
+    parser.add_argument("--policy", required=True, help="checkpoint file or folder")
+    parser.add_argument("--dataset", required=True, help="a dataset written by switchvla.collect")
+    parser.add_argument("--episodes-per-task", type=int, default=ProbeSettings.episodes_per_task)
+    parser.add_argument("--before", type=int, nargs="+", default=list(ProbeSettings.before))
+    parser.add_argument("--ahead", type=int, default=ProbeSettings.ahead)
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    args = parser.parse_args(argv)
+    if args.episodes_per_task < 1:
+        parser.error(f"--episodes-per-task must be >= 1, got {args.episodes_per_task}")
+    if args.ahead < 0 or min(args.before) < 0:
+        parser.error("--ahead and --before must be >= 0")
+    from switchvla.policy.loading import load_policy
+
+    config = load_config([f"scene={args.scene}"])
+    policy = load_policy(args.policy, config, device="cpu")
+    settings = ProbeSettings(args.episodes_per_task, tuple(args.before), args.ahead)
+    result = TcpProbe(policy, config, settings).run(DatasetReader(args.dataset))
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    for task, by_back in result.items():
+        for frames, row in by_back.items():
+            cells = ", ".join(f"{key} {value * 100:.1f} cm" for key, value in row.items())
+            print(f"{task:20s} {frames:18s} TCP error at +{args.ahead}: {cells}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,68 @@
+"""The open-loop probe: TCP errors near the grasp under the task's own instruction and under
+the other tasks of the same arm."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from switchvla.config import load_config
+from switchvla.data.lerobot_reader import DatasetReader
+from switchvla.policy import probe
+from switchvla.policy.probe import ProbeSettings, TcpProbe
+
+CHECKPOINT = Path(__file__).resolve().parents[2] / "checkpoints" / "workstation1"
+WS1 = load_config(["scene=workstation1"])
+
+
+def test_errors_are_measured_against_the_demonstration_per_instruction(dataset_dir, monkeypatch):
+    """A stand-in predictor that returns the demonstration's own action for the task's own
+    instruction and that action shifted for a rival's: "own" reads 0, the rival the shift."""
+    reader = DatasetReader(dataset_dir)
+    ahead, shift = 3, 0.1
+    own = {e.instruction: e.task for e in reader.episodes}
+    current: dict = {}
+
+    def fake_predict(policy, obs, instruction, ahead_, seed):
+        action = current["episode"].action[obs.step + ahead_].astype(float)
+        return action if own[instruction] == current["task"] else action + shift
+
+    load_episode = reader.load_episode
+
+    def remember(index, cameras=None):
+        episode = load_episode(index, cameras)
+        current.update(episode=episode, task=episode.task)
+        return episode
+
+    monkeypatch.setattr(probe, "predicted_action", fake_predict)
+    monkeypatch.setattr(reader, "load_episode", remember)
+    settings = ProbeSettings(episodes_per_task=1, before=(5, 2, 99), ahead=ahead)
+    result = TcpProbe(None, WS1, settings).run(reader)
+    assert set(result) == {t.name for t in WS1.tasks}
+    assert set(result["lemon_to_plate"]["frames_before_5"]) == {"own", "under coke_to_plate"}
+    assert set(result["open_cabinet"]["frames_before_2"]) == {"own", "under cookie_to_plate"}
+    assert all("frames_before_99" not in rows for rows in result.values())  # before frame 0
+    for rows in result.values():
+        for row in rows.values():
+            assert row["own"] == pytest.approx(0.0, abs=1e-9)
+            rival = next(v for k, v in row.items() if k != "own")
+            assert rival > 0.01  # 0.1 rad on every joint moves the TCP by centimetres
+
+
+def test_the_shipped_checkpoint_is_probed_end_to_end(dataset_dir, capsys):
+    assert probe.main(
+        ["--policy", str(CHECKPOINT), "--dataset", str(dataset_dir), "--episodes-per-task",
+         "1", "--before", "5", "--ahead", "4"]
+    ) == 0  # fmt: skip
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 4 and all("frames_before_5" in line and " cm" in line for line in lines)
+    values = [float(cell.split()[-2]) for line in lines for cell in line.split(":")[1].split(",")]
+    assert np.isfinite(values).all() and min(values) >= 0.0
+
+
+def test_bad_settings_name_the_flag(capsys):
+    with pytest.raises(SystemExit):
+        probe.main(["--policy", "p", "--dataset", "d", "--episodes-per-task", "0"])
+    assert "--episodes-per-task must be >= 1" in capsys.readouterr().err
