@@ -58,10 +58,50 @@ class ActuatorConfig:
 
 @dataclass(frozen=True)
 class CameraMount:
+    """Where a camera sits on a robot body (URDF xyz/rpy; MuJoCo looks along its -z) and its
+    vertical field of view in degrees. Datasets and checkpoints record it: a policy is only
+    valid for the views it was trained on."""
+
     body: str
     xyz: tuple[float, float, float]
     rpy: tuple[float, float, float]
     fovy: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "body": self.body,
+            "xyz": [float(v) for v in self.xyz],
+            "rpy": [float(v) for v in self.rpy],
+            "fovy": float(self.fovy),
+        }
+
+    @staticmethod
+    def from_dict(raw: dict[str, Any]) -> CameraMount:
+        try:
+            mount = CameraMount(
+                body=str(raw["body"]),
+                xyz=tuple(float(v) for v in raw["xyz"]),
+                rpy=tuple(float(v) for v in raw["rpy"]),
+                fovy=float(raw["fovy"]),
+            )
+        except KeyError as error:
+            raise ValueError(
+                f"camera mount lacks {error.args[0]!r}; needs body, xyz, rpy, fovy"
+            ) from None
+        if len(mount.xyz) != 3 or len(mount.rpy) != 3:
+            raise ValueError(f"camera mount xyz and rpy need 3 values each, got {raw}")
+        if not 0.0 < mount.fovy < 180.0:
+            raise ValueError(f"camera mount fovy {mount.fovy} must lie in (0, 180) degrees")
+        return mount
+
+    def overrides(self, key: str = "robot.wrist_camera") -> list[str]:
+        """Hydra overrides that set `key` to this mount."""
+        return [
+            f"{key}.body={self.body}",
+            f"{key}.xyz=[{','.join(repr(v) for v in self.xyz)}]",
+            f"{key}.rpy=[{','.join(repr(v) for v in self.rpy)}]",
+            f"{key}.fovy={self.fovy!r}",
+        ]
 
 
 @dataclass(frozen=True)
@@ -131,12 +171,7 @@ class RobotConfig:
                     dampratio=float(raw["actuator"]["dampratio"]),
                     armature=float(raw["actuator"]["armature"]),
                 ),
-                wrist_camera=CameraMount(
-                    body=raw["wrist_camera"]["body"],
-                    xyz=tuple(raw["wrist_camera"]["xyz"]),
-                    rpy=tuple(raw["wrist_camera"]["rpy"]),
-                    fovy=float(raw["wrist_camera"]["fovy"]),
-                ),
+                wrist_camera=CameraMount.from_dict(raw["wrist_camera"]),
                 collision=CollisionConfig(
                     capsule_padding=float(collision["capsule_padding"]),
                     environment_exempt_links=tuple(collision.get("environment_exempt_links", ())),

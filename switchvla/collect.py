@@ -266,6 +266,7 @@ def main(argv: list[str] | None = None) -> int:
                             config.robot.command_names,
                             robot_type=config.robot.name,
                             arm_names=tuple(a.name for a in config.robot.arms),
+                            wrist_camera=config.robot.wrist_camera.to_dict(),
                         ),
                     )
                 writer.write_episode(episode)

@@ -107,15 +107,20 @@ def main(argv: list[str] | None = None) -> int:
     if args.scene not in scenes:
         parser.error(f"unknown scene {args.scene!r}; valid: {scenes}")
 
-    from switchvla.eval.evaluate import make_policy
+    from switchvla.eval.evaluate import make_policy, policy_overrides
     from switchvla.eval.overlay import annotate
     from switchvla.eval.runner import run_trial
     from switchvla.eval.scenario import load_scenario_file
+    from switchvla.policy.checkpoint import CheckpointError
     from switchvla.sim.env import WorkstationEnv
     from switchvla.sim.video import VideoRecorder
 
     policy_spec = resolve_policy(args.policy, args.scene)
-    config = load_config([f"scene={args.scene}", *args.overrides])
+    try:
+        brought = policy_overrides(policy_spec, args.overrides)
+    except CheckpointError as error:
+        raise SystemExit(f"error: {error}") from None
+    config = load_config([f"scene={args.scene}", *brought, *args.overrides])
     scenario_file = args.scenario or demo_scenario_path(args.scene)
     try:
         scenario = load_scenario_file(scenario_file, config.tasks)

@@ -382,6 +382,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             home_poses={k: v.tolist() for k, v in data.home_poses.poses.items()},
             scene=data.reader.spec.scene,  # "a+b" for several scenes
             step=step,
+            wrist_camera=data.reader.spec.wrist_camera,
             inference=inference.to_dict(),
             training={
                 "model": model.state_dict(),

@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 
+from switchvla.config import load_config
 from switchvla.data.lerobot_reader import DatasetReader
 
 
@@ -45,6 +46,8 @@ def test_collect_two_episodes_then_resume_without_duplicates(tmp_path):
     assert "nothing to collect" in again.stdout
     assert DatasetReader(out).num_episodes == 2
 
+    default = load_config(["scene=workstation1"]).robot.wrist_camera
+    assert reader.spec.wrist_camera == default.to_dict()  # what the images were rendered from
     episode = reader.load_episode(reader.find_episode("lemon_to_plate", 0))
     assert episode.images["top"].shape[1:] == (64, 64, 3)
     phases = episode.phase.astype(int)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from robots.description import CameraMount
 from switchvla.data.episode import EpisodeRecord
 from switchvla.data.layout import MAX_CHUNKS_SIZE, image_key
 
@@ -35,11 +36,20 @@ class DatasetSpec:
     fps: int = 15
     robot_type: str = "dual_panda"
     chunks_size: int = MAX_CHUNKS_SIZE
+    #: The wrist cameras' mount (`CameraMount.to_dict`) the images were rendered with; None:
+    #: not recorded (datasets written before the mount was).
+    wrist_camera: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         for name in ("joint_names", "cameras", "object_names", "arm_names"):
             object.__setattr__(self, name, tuple(str(v) for v in getattr(self, name)))
         object.__setattr__(self, "image_size", tuple(int(v) for v in self.image_size))
+        if self.wrist_camera is not None:
+            try:
+                mount = CameraMount.from_dict(dict(self.wrist_camera))
+            except (TypeError, ValueError) as error:
+                raise ValueError(f"dataset spec wrist_camera invalid: {error}") from None
+            object.__setattr__(self, "wrist_camera", mount.to_dict())
         self.validate()
 
     def validate(self) -> None:

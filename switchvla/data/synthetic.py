@@ -7,6 +7,7 @@ camera sees red while in contact, so a fake VLM can answer from the image alone.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -112,10 +113,13 @@ def synthetic_episode(
     )
 
 
-def write_synthetic_dataset(root: str | Path, episodes: list[EpisodeRecord]) -> Path:
-    """A dataset folder holding `episodes` (spec taken from the first); returns its path."""
+def write_synthetic_dataset(
+    root: str | Path, episodes: list[EpisodeRecord], **spec_fields: Any
+) -> Path:
+    """A dataset folder holding `episodes` (spec taken from the first, `spec_fields` on top,
+    e.g. `wrist_camera`); returns its path."""
 
-    spec = DatasetSpec.for_episode(episodes[0], JOINT_NAMES, arm_names=ARMS)
+    spec = DatasetSpec.for_episode(episodes[0], JOINT_NAMES, arm_names=ARMS, **spec_fields)
     with DatasetWriter(root, spec) as writer:
         for episode in episodes:
             writer.write_episode(episode)

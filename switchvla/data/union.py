@@ -20,8 +20,8 @@ import numpy as np
 from switchvla.data.lerobot_reader import DatasetReader, EpisodeInfo, FrameArrays
 from switchvla.data.spec import DatasetSpec
 
-#: One policy acts on one robot at one rate and sees images of one size.
-SHARED_FIELDS = ("joint_names", "arm_names", "fps", "image_size")
+#: One policy acts on one robot at one rate and sees images of one size from one wrist mount.
+SHARED_FIELDS = ("joint_names", "arm_names", "fps", "image_size", "wrist_camera")
 
 
 def dataset_roots(value: str | Path | Sequence[str | Path]) -> list[Path]:

@@ -49,14 +49,19 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--policy {args.policy!r}: no such checkpoint (or use 'scripted')")
 
     from switchvla.eval import report
-    from switchvla.eval.evaluate import ResumeMismatch, run_trials, summarize
+    from switchvla.eval.evaluate import ResumeMismatch, policy_overrides, run_trials, summarize
     from switchvla.eval.overlay import annotate
     from switchvla.eval.scenario import builtin_suite, load_scenario_file
     from switchvla.io_utils import write_json
+    from switchvla.policy.checkpoint import CheckpointError
     from switchvla.sim.video import VideoRecorder
 
     render = "true" if args.videos > 0 or args.policy != "scripted" else "false"
-    overrides = [f"scene={args.scene}", f"sim.render={render}", *args.overrides]
+    try:
+        brought = policy_overrides(args.policy, args.overrides)
+    except CheckpointError as error:
+        parser.error(str(error))
+    overrides = [f"scene={args.scene}", f"sim.render={render}", *brought, *args.overrides]
     config = load_config(overrides)
     try:
         scenarios = (

@@ -19,6 +19,7 @@ from typing import Any
 
 import torch
 
+from robots.description import CameraMount
 from switchvla.io_utils import atomic_path
 from switchvla.policy.configuration_switchvla import SwitchVLAConfig
 from switchvla.policy.data import TaskTable
@@ -51,6 +52,9 @@ class PolicyCheckpoint:
     step: int = 0
     inference: dict[str, Any] = field(default_factory=dict)
     training: dict[str, Any] | None = None  # resume state (last.pt only)
+    #: The wrist cameras' mount of the training images (`CameraMount.to_dict`); None: not
+    #: recorded (checkpoints of datasets written before the mount was).
+    wrist_camera: dict[str, Any] | None = None
 
     @property
     def scenes(self) -> list[str]:
@@ -70,6 +74,8 @@ class PolicyCheckpoint:
             "step": int(self.step),
             "inference": dict(self.inference),
         }
+        if self.wrist_camera is not None:
+            payload["wrist_camera"] = dict(self.wrist_camera)
         if with_training and self.training is not None:
             payload["training"] = self.training
         return payload
@@ -143,7 +149,17 @@ def read_checkpoint(path: str | Path) -> PolicyCheckpoint:
         step=int(payload.get("step", 0)),
         inference=dict(payload.get("inference", {})),
         training=payload.get("training"),
+        wrist_camera=_wrist_camera(payload.get("wrist_camera"), file),
     )
+
+
+def _wrist_camera(raw: Any, file: Path) -> dict[str, Any] | None:
+    if raw is None:
+        return None
+    try:
+        return CameraMount.from_dict(dict(raw)).to_dict()
+    except (TypeError, ValueError) as error:
+        raise CheckpointError(file, f"bad wrist_camera ({error})") from None
 
 
 def load_weights(

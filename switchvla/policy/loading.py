@@ -4,18 +4,23 @@
 policy needs travels in the file (EMA weights, model config, normalisation stats, tasks, home
 poses, inference settings); `config` (the evaluation's AppConfig) is only checked against it:
 robot size, scene, tasks and cameras must agree (a checkpoint of several scenes serves each of
-them), or a `CheckpointError` names the file and what differs. Inference settings in
+them), or a `CheckpointError` names the file and what differs. The wrist cameras are part of
+what a policy was trained on: `camera_overrides` turns the checkpoint's recorded mount into
+config overrides, which the evaluation and the demo apply before they build the simulator (an
+override the user gives for the same field wins, with a warning). Inference settings in
 `config.raw["policy"]["inference"]` (when the evaluation composes a policy group) override the
 checkpoint's.
 """
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from robots.description import CameraMount
 from switchvla.config import AppConfig
 from switchvla.policy.checkpoint import (
     CheckpointError,
@@ -26,6 +31,33 @@ from switchvla.policy.checkpoint import (
 )
 from switchvla.policy.inference import InferenceSettings, SwitchVLAPolicy
 from switchvla.policy.modeling_switchvla import SwitchVLAModel
+
+log = logging.getLogger(__name__)
+WRIST_CAMERA_KEY = "robot.wrist_camera"
+
+
+def camera_overrides(policy: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> list[str]:
+    """Overrides that render the wrist cameras as the checkpoint's training images were, less
+    the fields the user's `overrides` set themselves; [] when the checkpoint records no mount."""
+    file = resolve_checkpoint(policy)
+    mount = read_checkpoint(file).wrist_camera
+    if mount is None:
+        return []
+    own = {item.split("=", 1)[0].lstrip("+~") for item in overrides}
+    chosen = [
+        item
+        for item in CameraMount.from_dict(mount).overrides(WRIST_CAMERA_KEY)
+        if item.split("=", 1)[0] not in own
+    ]
+    kept = sorted(k for k in own if k.startswith(WRIST_CAMERA_KEY + "."))
+    if kept:
+        log.warning(
+            "%s was trained with wrist cameras %s; rendering with your %s instead",
+            file,
+            mount,
+            kept,
+        )
+    return chosen
 
 
 def build_model(checkpoint: PolicyCheckpoint, file: str | Path) -> SwitchVLAModel:
@@ -65,6 +97,15 @@ def check_compatible(checkpoint: PolicyCheckpoint, config: AppConfig, file: Path
             problems.append(f"state observation needs objects {missing} absent from the scene")
     if problems:
         raise CheckpointError(file, "does not match the config: " + "; ".join(problems))
+    configured = config.robot.wrist_camera.to_dict()
+    if checkpoint.wrist_camera is not None and checkpoint.wrist_camera != configured:
+        log.warning(
+            "%s was trained with wrist cameras %s; the config renders %s (pass the checkpoint's "
+            "mount with camera_overrides)",
+            file,
+            checkpoint.wrist_camera,
+            configured,
+        )
 
 
 def inference_settings(checkpoint: PolicyCheckpoint, config: AppConfig | None) -> InferenceSettings:

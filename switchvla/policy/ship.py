@@ -164,6 +164,16 @@ def sampler_summary(policy) -> str:
     return f"P_cur {policy.p_cur}, {c_pre}, loss weights {dict(policy.loss_weights)}"
 
 
+def mount_summary(mount: dict | None) -> str:
+    if mount is None:
+        return "mount not recorded (the robot config's default when the data was collected)"
+    xyz, rpy = (", ".join(f"{v:g}" for v in mount[k]) for k in ("xyz", "rpy"))
+    return (
+        f"on `{mount['body']}` at xyz ({xyz}) m, rpy ({rpy}) rad, fovy {mount['fovy']:g} deg "
+        "(eval and run render these)"
+    )
+
+
 def model_card(run: Path, dest_name: str) -> str:
     checkpoint = read_checkpoint(run / CHECKPOINT_DIR / POLICY_FILE)
     config = OmegaConf.load(run / "config.yaml")
@@ -224,6 +234,7 @@ def model_card(run: Path, dest_name: str) -> str:
 | model | preset `{model.preset}`, {params:,} parameters, observation `{model.observation}` \
 ({", ".join(model.cameras)} at {model.image_size}x{model.image_size}), K = {model.chunk_size}, \
 language `{model.language}` |
+| wrist cameras | {mount_summary(checkpoint.wrist_camera)} |
 | data | {data} |
 | budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
 lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then {schedule}), EMA {train.ema_decay}, \

@@ -10,7 +10,7 @@ import pytest
 from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.data.synthetic import synthetic_episode, write_synthetic_dataset
 from switchvla.data.union import DatasetUnion, dataset_roots
-from tests.policy.helpers import TASKS, TASKS_WS2, make_dataset
+from tests.policy.helpers import TASKS, TASKS_WS2, WRIST_CAMERA, make_dataset
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +69,7 @@ def test_a_task_told_two_ways_is_refused(two_scenes, tmp_path):
     other = write_synthetic_dataset(
         tmp_path / "other",
         [synthetic_episode("lemon_to_plate", instruction="grab the lemon", image_size=(16, 16))],
+        wrist_camera=WRIST_CAMERA,
     )
     with pytest.raises(ValueError, match="task 'lemon_to_plate' is 'grab the lemon'"):
         DatasetUnion.open([ws1, other])
@@ -88,6 +89,17 @@ def test_datasets_of_another_rate_or_image_size_are_refused(two_scenes, tmp_path
     )
     with pytest.raises(ValueError, match=r"image_size \(32, 32\)"):
         DatasetUnion.open([ws1, big])
+
+
+def test_datasets_rendered_from_another_wrist_mount_are_refused(two_scenes, tmp_path):
+    ws1, _ = two_scenes
+    mount = {**WRIST_CAMERA, "fovy": 60.0}
+    other = make_dataset(
+        tmp_path / "other", episodes_per_task=1, length=12, size=16, wrist_camera=mount
+    )
+    assert DatasetReader(other).spec.wrist_camera == mount
+    with pytest.raises(ValueError, match=r"wrist_camera .*'fovy': 60.0"):
+        DatasetUnion.open([ws1, other])
 
 
 def test_dataset_list_errors(tmp_path):

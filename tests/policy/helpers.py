@@ -14,6 +14,14 @@ TASKS = (
     ("cookie_to_plate", "pick up cookie place on plate", "left"),
     ("open_cabinet", "slide open upper cabinet", "left"),
 )
+#: A wrist camera mount for the synthetic datasets: the robot's default one, tilted 25 degrees
+#: further towards the fingers, so that a test can tell the recorded mount from the config's.
+WRIST_CAMERA = {
+    "body": "panda_hand",
+    "xyz": [0.06, 0.0, 0.03],
+    "rpy": [-2.7053, 0.0, -1.5707963],
+    "fovy": 75.0,
+}
 #: The workstation2 tasks, as in configs/scene/workstation2.yaml.
 TASKS_WS2 = (
     ("red_gum_to_plate", "pick up red gum place on plate", "right"),
@@ -31,6 +39,7 @@ def make_dataset(
     *,
     scene: str = "workstation1",
     tasks=TASKS,
+    wrist_camera: dict | None = WRIST_CAMERA,
 ) -> Path:
     """A 4-task dataset of synthetic episodes (the middle third of each in contact)."""
     episodes = [
@@ -48,4 +57,4 @@ def make_dataset(
         for name, instruction, arm in tasks
         for seed in range(episodes_per_task)
     ]
-    return write_synthetic_dataset(root, episodes)
+    return write_synthetic_dataset(root, episodes, wrist_camera=wrist_camera)

@@ -15,11 +15,11 @@ from switchvla.policy.checkpoint import (
     save_checkpoint,
 )
 from switchvla.policy.data import TaskTable
-from switchvla.policy.loading import build_model, load_policy
+from switchvla.policy.loading import build_model, camera_overrides, load_policy
 from switchvla.policy.modeling_switchvla import SwitchVLAModel
 from switchvla.policy.normalization import NormStats
 from switchvla.sim.observation import Observation
-from tests.policy.helpers import TASKS
+from tests.policy.helpers import TASKS, WRIST_CAMERA
 from tests.policy.test_model import inputs_for
 
 
@@ -131,3 +131,40 @@ def test_checkpoint_of_another_scene_or_task_list(tmp_path, tiny_config, app_con
     save_checkpoint(tmp_path / "policy.pt", checkpoint, with_training=False)
     with pytest.raises(CheckpointError, match=r"scene 'workstation2'.*tasks"):
         load_policy(tmp_path / "policy.pt", app_config)
+
+
+def test_the_wrist_mount_travels_with_the_checkpoint_into_the_config(
+    tmp_path, tiny_config, app_config, caplog
+):
+    """The sim renders the wrist cameras as the policy was trained on, unless the user says
+    otherwise for a field; a checkpoint that records no mount brings no override."""
+    checkpoint, _ = make_checkpoint(tiny_config, app_config)
+    file = tmp_path / "legacy.pt"
+    save_checkpoint(file, checkpoint, with_training=False)
+    assert read_checkpoint(file).wrist_camera is None
+    assert camera_overrides(file) == []
+
+    checkpoint.wrist_camera = WRIST_CAMERA
+    file = tmp_path / "policy.pt"
+    save_checkpoint(file, checkpoint, with_training=False)
+    assert read_checkpoint(file).wrist_camera == WRIST_CAMERA
+    brought = load_config(["scene=workstation1", *camera_overrides(file)])
+    assert brought.robot.wrist_camera.to_dict() == WRIST_CAMERA
+    assert brought.robot.wrist_camera != app_config.robot.wrist_camera
+
+    mine = ["robot.wrist_camera.fovy=60.0"]
+    with caplog.at_level("WARNING"):
+        overrides = camera_overrides(file, mine)
+    assert "rendering with your ['robot.wrist_camera.fovy']" in caplog.text
+    config = load_config(["scene=workstation1", *overrides, *mine])
+    assert config.robot.wrist_camera.fovy == 60.0
+    assert list(config.robot.wrist_camera.rpy) == WRIST_CAMERA["rpy"]
+    with caplog.at_level("WARNING"):
+        load_policy(file, app_config)  # loads, and says that the views differ
+    assert "the config renders" in caplog.text
+
+    payload = torch.load(file, weights_only=True)
+    payload["wrist_camera"] = {"body": "panda_hand", "xyz": [0.0, 0.0]}
+    torch.save(payload, tmp_path / "bad.pt")
+    with pytest.raises(CheckpointError, match=r"bad wrist_camera .*'rpy'"):
+        read_checkpoint(tmp_path / "bad.pt")

@@ -12,8 +12,10 @@ from pathlib import Path
 import pytest
 import torch
 
+from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.policy.checkpoint import read_checkpoint
 from switchvla.train import TrainSettings, learning_rate, main, prepare_overrides
+from tests.policy.helpers import WRIST_CAMERA
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -186,8 +188,11 @@ def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
         "metrics.png",
         "policy.pt",
     ]
-    assert read_checkpoint(dest / "policy.pt").step == 2
+    shipped = read_checkpoint(dest / "policy.pt")
+    assert shipped.step == 2
+    assert shipped.wrist_camera == DatasetReader(dataset_dir).spec.wrist_camera == WRIST_CAMERA
     card = (dest / "MODEL_CARD.md").read_text()
+    assert "| wrist cameras | on `panda_hand` at xyz (0.06, 0, 0.03) m, rpy (-2.7053" in card
     assert "2 steps x batch 4 = 8 samples" in card
     assert "then cosine to 1e-05 at step 2" in card
     assert "behavior accuracy" in card and "policy=switchvla" in card
