@@ -117,7 +117,12 @@ def main(argv: list[str] | None = None) -> int:
             report.write_csv(args.out / f"table_{name}.csv", rows)
             outputs[name] = markdown
     report.failure_chart(args.out / "failures.png", summary, f"{label} on {args.scene}")
-    result = {"policy": label, "scene": args.scene, **summary}
+    result = {
+        "policy": label,
+        "scene": args.scene,
+        "wrist_camera": config.robot.wrist_camera.to_dict(),  # the views the trials rendered
+        **summary,
+    }
     write_json(args.out / "summary.json", result)
     if args.json:
         print(

@@ -200,6 +200,31 @@ def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
         ship(tmp_path / "nothing", tmp_path / "x")
 
 
+def test_eval_renders_the_wrist_views_the_checkpoint_was_trained_on(dataset_dir, tmp_path):
+    """The synthetic data records a tilted mount; the eval of its checkpoint renders that one,
+    not the config's default, unless a field is overridden on the command line."""
+    import json
+
+    run = tmp_path / "run"
+    main(command(dataset_dir, run, 2))
+    scenario = tmp_path / "lemon.yaml"
+    scenario.write_text("name: lemon\ntasks: [lemon_to_plate]\nswitches: []\nseed: 3\n")
+
+    def evaluate(out: str, *extra: str) -> dict:  # the CLI, in a process of its own
+        result = subprocess.run(
+            [sys.executable, "-m", "switchvla.eval", "--scene", "workstation1", "--policy",
+             str(run), "--scenario", str(scenario), "--trials", "1", "--out",
+             str(tmp_path / out), "--json", "criteria.stage_timeout_s=0.5", *extra],
+            capture_output=True, text=True, timeout=300, check=False,
+        )  # fmt: skip
+        assert result.returncode == 0, result.stderr
+        return json.loads(result.stdout)
+
+    # rpy from the checkpoint (not the config's default), fovy from the command line.
+    rendered = evaluate("mine", "robot.wrist_camera.fovy=60.0")["wrist_camera"]
+    assert rendered == {**WRIST_CAMERA, "fovy": 60.0}
+
+
 def test_one_policy_trains_on_both_workstations(dataset_dir, tmp_path):
     from switchvla.config import load_config
     from switchvla.policy.loading import check_compatible
