@@ -5,7 +5,9 @@ contact, the policy predicts a chunk from the recorded observation; the probe co
 acting arm's TCP at chunk action `--ahead` with the demonstration's, under the task's own
 instruction and under each other task's of the same arm. A closed-loop miss then reads as
 imprecision (a large own-instruction error) or as blurred tasks (the other instruction's
-prediction close to the demonstration), without running the simulator.
+prediction close to the demonstration), without running the simulator. `follow_x` /
+`follow_y` say how far the predicted TCP moves with the demonstrated one across the episodes
+(the object's placement): 1 follows the object, 0 goes to one place wherever it lies.
 """
 
 from __future__ import annotations
@@ -77,9 +79,12 @@ class TcpProbe:
 
     def run(self, reader: DatasetReader) -> dict[str, dict[str, dict[str, float]]]:
         """task -> "frames_before_N" -> median metres: "own" (TCP error under the task's own
-        instruction) and "under <task>" (under a rival's), over the episodes probed."""
+        instruction), "own_xy" (its horizontal part: a late or early descent shows in z only)
+        and "under <task>" (under a rival's), over the episodes probed; and "follow_x",
+        "follow_y" (`follow_slope`, unitless) where the demonstrations spread along the axis."""
         s = self.settings
         errors: dict[str, dict[int, dict[str, list[float]]]] = {}
+        points: dict[tuple[str, int], list[tuple[np.ndarray, np.ndarray]]] = {}
         tasks = {t.name: t for t in self.config.tasks}
         chosen = [
             info
@@ -103,16 +108,47 @@ class TcpProbe:
                 for rival in [task, *self._rivals(task)]:
                     action = predicted_action(self.policy, obs, rival.instruction, s.ahead, s.seed)
                     key = "own" if rival is task else f"under {rival.name}"
-                    row.setdefault(key, []).append(
-                        float(np.linalg.norm(self.tcp(action, arm) - demo))
-                    )
+                    predicted = self.tcp(action, arm)
+                    error = predicted - demo
+                    row.setdefault(key, []).append(float(np.linalg.norm(error)))
+                    if rival is task:  # across the table: what a grasp needs; z is timing too
+                        row.setdefault("own_xy", []).append(float(np.linalg.norm(error[:2])))
+                        points.setdefault((task.name, back), []).append((demo, predicted))
         return {
             task: {
-                f"frames_before_{back}": {key: float(np.median(v)) for key, v in row.items()}
+                f"frames_before_{back}": {
+                    **{key: float(np.median(v)) for key, v in row.items()},
+                    **follow_slopes(points[(task, back)]),
+                }
                 for back, row in sorted(by_back.items(), reverse=True)
             }
             for task, by_back in errors.items()
         }
+
+
+#: Demonstrations closer together than this along an axis say nothing about following it.
+MIN_SPREAD_M = 0.005
+
+
+def follow_slope(demonstrated: np.ndarray, predicted: np.ndarray) -> float:
+    """Least-squares slope of the predicted positions on the demonstrated ones (both about
+    the demonstrations' mean): 1 when the prediction moves with the object, 0 when it goes to
+    the same place wherever the object is (a regression to the mean position)."""
+    centred = demonstrated - demonstrated.mean()
+    return float(centred @ (predicted - demonstrated.mean()) / (centred @ centred))
+
+
+def follow_slopes(points: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
+    """`follow_x`, `follow_y` of the (demonstrated, predicted) TCP positions of a task."""
+    if len(points) < 3:
+        return {}
+    demonstrated = np.array([d for d, _ in points])
+    predicted = np.array([p for _, p in points])
+    return {
+        f"follow_{axis}": follow_slope(demonstrated[:, k], predicted[:, k])
+        for k, axis in enumerate("xy")
+        if demonstrated[:, k].std() >= MIN_SPREAD_M
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -133,9 +169,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--episodes-per-task must be >= 1, got {args.episodes_per_task}")
     if args.ahead < 0 or min(args.before) < 0:
         parser.error("--ahead and --before must be >= 0")
-    from switchvla.policy.loading import load_policy
+    from switchvla.policy.loading import camera_overrides, load_policy
 
-    config = load_config([f"scene={args.scene}"])
+    config = load_config([f"scene={args.scene}", *camera_overrides(args.policy)])
     policy = load_policy(args.policy, config, device="cpu")
     settings = ProbeSettings(args.episodes_per_task, tuple(args.before), args.ahead)
     result = TcpProbe(policy, config, settings).run(DatasetReader(args.dataset))
@@ -144,7 +180,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     for task, by_back in result.items():
         for frames, row in by_back.items():
-            cells = ", ".join(f"{key} {value * 100:.1f} cm" for key, value in row.items())
+            cells = ", ".join(
+                f"{key} {value:.2f}" if key.startswith("follow_") else f"{key} {value * 100:.1f} cm"
+                for key, value in row.items()
+            )
             print(f"{task:20s} {frames:18s} TCP error at +{args.ahead}: {cells}")
     return 0
 

@@ -51,6 +51,7 @@ class Collection:
     episodes_per_task: int = 50
     tasks: tuple[str, ...] = ()  # the collected tasks, in order of first appearance
     seed_base: int = 0
+    wrist_camera: dict | None = None  # the mount the images were rendered from
 
 
 def dataset_list(value) -> list[str]:
@@ -74,7 +75,8 @@ def collection_settings(dataset: str | None) -> Collection:
         return Collection()
     from switchvla.data.lerobot_reader import DatasetReader
 
-    episodes = DatasetReader(dataset).episodes
+    reader = DatasetReader(dataset)
+    episodes = reader.episodes
     if not episodes:
         return Collection()
     first = episodes[0].extras
@@ -89,6 +91,7 @@ def collection_settings(dataset: str | None) -> Collection:
         episodes_per_task=max(counts.values()),
         tasks=tuple(counts),
         seed_base=min(e.seed for e in episodes),
+        wrist_camera=reader.spec.wrist_camera,
     )
 
 
@@ -137,10 +140,22 @@ def collect_command(scene: str, dataset: str, collection: Collection) -> str:
         flags += " --tasks " + " ".join(collection.tasks)
     if collection.seed_base:
         flags += f" --seed-base {collection.seed_base}"
+    flags += "".join(f" {item}" for item in mount_overrides(collection.wrist_camera))
     return (
         f"python -m switchvla.collect --scene {scene} "
         f"--episodes-per-task {collection.episodes_per_task} --out {dataset} --workers 2{flags}"
     )
+
+
+def mount_overrides(mount: dict | None) -> list[str]:
+    """The `robot.wrist_camera.*` overrides that reproduce `mount` from the robot config's."""
+    if mount is None:
+        return []
+    from robots.description import CameraMount
+    from switchvla.config import load_config
+
+    default = load_config().robot.wrist_camera.overrides()
+    return [item for item in CameraMount.from_dict(mount).overrides() if item not in default]
 
 
 def task_names(scene: str) -> list[str]:

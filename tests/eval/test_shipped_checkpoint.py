@@ -18,7 +18,7 @@ from switchvla.config import load_config
 from switchvla.eval.runner import run_trial, tcp_locator
 from switchvla.eval.scenario import parse_scenario
 from switchvla.policy.interface import BEHAVIORS
-from switchvla.policy.loading import load_policy
+from switchvla.policy.loading import camera_overrides, load_policy
 from switchvla.sim.env import WorkstationEnv
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -41,9 +41,11 @@ def test_the_shipped_checkpoint_has_its_card_and_held_out_curves(scene):
 @pytest.mark.slow
 @pytest.mark.parametrize("scene", SCENES)
 def test_the_shipped_checkpoint_starts_its_task_safely(scene):
-    config = load_config([f"scene={scene}", "criteria.stage_timeout_s=5"])
+    shipped = ROOT / "checkpoints" / scene
+    views = camera_overrides(shipped)  # the wrist mount it was trained on, as eval and run do
+    config = load_config([f"scene={scene}", "criteria.stage_timeout_s=5", *views])
     env = WorkstationEnv.from_config(config)
-    policy = load_policy(ROOT / "checkpoints" / scene, config, device="cpu")
+    policy = load_policy(shipped, config, device="cpu")
     scenario = parse_scenario(
         {"tasks": [config.tasks[0].name], "switches": []}, config.tasks, name="short"
     )

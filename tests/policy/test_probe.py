@@ -41,13 +41,15 @@ def test_errors_are_measured_against_the_demonstration_per_instruction(dataset_d
     settings = ProbeSettings(episodes_per_task=1, before=(5, 2, 99), ahead=ahead)
     result = TcpProbe(None, WS1, settings).run(reader)
     assert set(result) == {t.name for t in WS1.tasks}
-    assert set(result["lemon_to_plate"]["frames_before_5"]) == {"own", "under coke_to_plate"}
-    assert set(result["open_cabinet"]["frames_before_2"]) == {"own", "under cookie_to_plate"}
+    own = {"own", "own_xy", "follow_x", "follow_y"}
+    assert set(result["lemon_to_plate"]["frames_before_5"]) <= {*own, "under coke_to_plate"}
+    assert set(result["open_cabinet"]["frames_before_2"]) <= {*own, "under cookie_to_plate"}
     assert all("frames_before_99" not in rows for rows in result.values())  # before frame 0
     for rows in result.values():
         for row in rows.values():
-            assert row["own"] == pytest.approx(0.0, abs=1e-9)
-            rival = next(v for k, v in row.items() if k != "own")
+            assert row["own"] == row["own_xy"] == pytest.approx(0.0, abs=1e-9)
+            assert "under" in " ".join(row)
+            rival = next(v for k, v in row.items() if k not in own)
             assert rival > 0.01  # 0.1 rad on every joint moves the TCP by centimetres
 
 
@@ -66,3 +68,14 @@ def test_bad_settings_name_the_flag(capsys):
     with pytest.raises(SystemExit):
         probe.main(["--policy", "p", "--dataset", "d", "--episodes-per-task", "0"])
     assert "--episodes-per-task must be >= 1" in capsys.readouterr().err
+
+
+def test_follow_slope_tells_following_from_going_to_the_mean():
+    demonstrated = np.array([0.40, 0.43, 0.46, 0.49])
+    assert probe.follow_slope(demonstrated, demonstrated) == pytest.approx(1.0)
+    assert probe.follow_slope(demonstrated, np.full(4, 0.47)) == pytest.approx(0.0)
+    halfway = demonstrated.mean() + 0.5 * (demonstrated - demonstrated.mean()) + 0.01
+    assert probe.follow_slope(demonstrated, halfway) == pytest.approx(0.5)  # a bias: no effect
+    points = [(np.array([x, 0.2, 0.1]), np.array([x, 0.3, 0.1])) for x in demonstrated]
+    assert probe.follow_slopes(points) == {"follow_x": pytest.approx(1.0)}  # y: no spread
+    assert probe.follow_slopes(points[:2]) == {}

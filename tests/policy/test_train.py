@@ -193,6 +193,7 @@ def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
     assert shipped.wrist_camera == DatasetReader(dataset_dir).spec.wrist_camera == WRIST_CAMERA
     card = (dest / "MODEL_CARD.md").read_text()
     assert "| wrist cameras | on `panda_hand` at xyz (0.06, 0, 0.03) m, rpy (-2.7053" in card
+    assert "robot.wrist_camera.rpy=[-2.7053,0.0,-1.5707963]" in card  # the collect command
     assert "2 steps x batch 4 = 8 samples" in card
     assert "then cosine to 1e-05 at step 2" in card
     assert "behavior accuracy" in card and "policy=switchvla" in card
