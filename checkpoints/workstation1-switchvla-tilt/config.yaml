@@ -85,7 +85,7 @@ robot:
     - 0.0
     - 0.03
     rpy:
-    - 3.14159265
+    - -2.7053
     - 0.0
     - -1.5707963
     fovy: 75.0
@@ -466,6 +466,8 @@ train:
   - 0.9
   - 0.95
   warmup_steps: 5
+  lr_schedule: constant
+  lr_min: 0.0
   grad_clip: 1.0
   ema_decay: 0.995
   bf16: false
@@ -477,5 +479,5 @@ train:
   eval_every: 250
   eval_samples: 256
   checkpoint_every: 100
-  run_dir: outputs/train/workstation1-switchvla-dart
-dataset: data/ws1-dart
+  run_dir: outputs/train/workstation1-switchvla-tilt
+dataset: data/ws1-dart-tilt
