@@ -32,10 +32,14 @@ def group_choices(group: str) -> list[str]:
     return sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
 
 
+def override_key(override: str) -> str:
+    """The dotted key a hydra override sets: `+a.b=1`, `~a.b`, `a.b=1` -> `a.b`."""
+    return override.partition("=")[0].lstrip("+~")
+
+
 def _check_choices(overrides: list[str]) -> None:
     for override in overrides:
-        key, _, value = override.partition("=")
-        key = key.lstrip("+~")
+        key, value = override_key(override), override.partition("=")[2]
         if "." in key or not (CONFIG_DIR / key).is_dir():
             continue
         choices = group_choices(key)

@@ -35,7 +35,7 @@ from tqdm import tqdm
 from control.safety_filter_config import SafetyFilterConfig
 from control.trajectory import PathLimits
 from robots.description import RobotConfig
-from switchvla.config import compose_config
+from switchvla.config import compose_config, override_key
 from switchvla.data.errors import DatasetError
 from switchvla.data.union import DatasetUnion
 from switchvla.io_utils import atomic_path
@@ -141,7 +141,7 @@ def prepare_overrides(argv: list[str]) -> list[str]:
     overrides: list[str] = []
     chosen: dict[str, int] = {}
     for item in argv:
-        key = item.split("=", 1)[0].lstrip("+~")
+        key = override_key(item)
         if key in GROUPS or key in EXTRA_KEYS:
             item = "+" + item.lstrip("+")
             if key in chosen:

@@ -21,7 +21,7 @@ from typing import Any
 import torch
 
 from robots.description import CameraMount
-from switchvla.config import AppConfig
+from switchvla.config import AppConfig, override_key
 from switchvla.policy.checkpoint import (
     CheckpointError,
     PolicyCheckpoint,
@@ -43,11 +43,11 @@ def camera_overrides(policy: str | Path, overrides: list[str] | tuple[str, ...] 
     mount = read_checkpoint(file).wrist_camera
     if mount is None:
         return []
-    own = {item.split("=", 1)[0].lstrip("+~") for item in overrides}
+    own = {override_key(item) for item in overrides}
     chosen = [
         item
         for item in CameraMount.from_dict(mount).overrides(WRIST_CAMERA_KEY)
-        if item.split("=", 1)[0] not in own
+        if override_key(item) not in own
     ]
     kept = sorted(k for k in own if k.startswith(WRIST_CAMERA_KEY + "."))
     if kept:
