@@ -25,9 +25,13 @@ from robots.pinocchio_model import RobotKinematics
 from switchvla.config import AppConfig, load_config
 from switchvla.data.episode import EpisodeRecord
 from switchvla.data.lerobot_reader import DatasetReader
+from switchvla.policy.data import split_episodes
 from switchvla.policy.inference import SwitchVLAPolicy
 from switchvla.sim.observation import Observation
 from switchvla.tasks.spec import TaskSpec
+
+#: Which demonstrations to probe: all, or one side of the trainer's split (`split_episodes`).
+SPLITS = ("all", "training", "held-out")
 
 
 @dataclass(frozen=True)
@@ -36,6 +40,9 @@ class ProbeSettings:
     before: tuple[int, ...] = (30, 15, 5)  # frames before the first contact
     ahead: int = 12  # chunk action compared (0.8 s at 15 Hz)
     seed: int = 0  # flow noise, the same for every prediction
+    split: str = "all"
+    holdout_fraction: float = 0.2  # the trainer's defaults (configs/train/default.yaml)
+    split_seed: int = 0
 
 
 def frame_observation(episode: EpisodeRecord, t: int) -> Observation:
@@ -86,10 +93,17 @@ class TcpProbe:
         errors: dict[str, dict[int, dict[str, list[float]]]] = {}
         points: dict[tuple[str, int], list[tuple[np.ndarray, np.ndarray]]] = {}
         tasks = {t.name: t for t in self.config.tasks}
+        pool = reader.episodes
+        if s.split != "all":
+            train, held = split_episodes(
+                [e.task_index for e in pool], s.holdout_fraction, s.split_seed
+            )
+            keep = set(train if s.split == "training" else held)
+            pool = [e for k, e in enumerate(pool) if k in keep]
         chosen = [
             info
             for name in tasks
-            for info in [e for e in reader.episodes if e.task == name][: s.episodes_per_task]
+            for info in [e for e in pool if e.task == name][: s.episodes_per_task]
         ]
         for info in tqdm(chosen, desc="probe", unit="episode"):
             task = tasks[info.task]
@@ -163,17 +177,35 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes-per-task", type=int, default=ProbeSettings.episodes_per_task)
     parser.add_argument("--before", type=int, nargs="+", default=list(ProbeSettings.before))
     parser.add_argument("--ahead", type=int, default=ProbeSettings.ahead)
+    parser.add_argument(
+        "--split",
+        choices=SPLITS,
+        default="all",
+        help="probe only the trainer's training or held-out episodes (its default split: "
+        "--holdout-fraction 0.2, --split-seed 0)",
+    )
+    parser.add_argument("--holdout-fraction", type=float, default=ProbeSettings.holdout_fraction)
+    parser.add_argument("--split-seed", type=int, default=ProbeSettings.split_seed)
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     args = parser.parse_args(argv)
     if args.episodes_per_task < 1:
         parser.error(f"--episodes-per-task must be >= 1, got {args.episodes_per_task}")
+    if args.split != "all" and not 0.0 < args.holdout_fraction < 1.0:
+        parser.error(f"--holdout-fraction must lie in (0, 1), got {args.holdout_fraction}")
     if args.ahead < 0 or min(args.before) < 0:
         parser.error("--ahead and --before must be >= 0")
     from switchvla.policy.loading import camera_overrides, load_policy
 
     config = load_config([f"scene={args.scene}", *camera_overrides(args.policy)])
     policy = load_policy(args.policy, config, device="cpu")
-    settings = ProbeSettings(args.episodes_per_task, tuple(args.before), args.ahead)
+    settings = ProbeSettings(
+        args.episodes_per_task,
+        tuple(args.before),
+        args.ahead,
+        split=args.split,
+        holdout_fraction=args.holdout_fraction,
+        split_seed=args.split_seed,
+    )
     result = TcpProbe(policy, config, settings).run(DatasetReader(args.dataset))
     if args.json:
         print(json.dumps(result, indent=2))

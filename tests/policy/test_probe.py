@@ -11,6 +11,7 @@ import pytest
 from switchvla.config import load_config
 from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.policy import probe
+from switchvla.policy.data import split_episodes
 from switchvla.policy.probe import ProbeSettings, TcpProbe
 
 CHECKPOINT = Path(__file__).resolve().parents[2] / "checkpoints" / "workstation1"
@@ -68,6 +69,10 @@ def test_bad_settings_name_the_flag(capsys):
     with pytest.raises(SystemExit):
         probe.main(["--policy", "p", "--dataset", "d", "--episodes-per-task", "0"])
     assert "--episodes-per-task must be >= 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        probe.main(["--policy", "p", "--dataset", "d", "--split", "held-out",
+                    "--holdout-fraction", "1.5"])  # fmt: skip
+    assert "--holdout-fraction must lie in (0, 1)" in capsys.readouterr().err
 
 
 def test_follow_slope_tells_following_from_going_to_the_mean():
@@ -79,3 +84,23 @@ def test_follow_slope_tells_following_from_going_to_the_mean():
     points = [(np.array([x, 0.2, 0.1]), np.array([x, 0.3, 0.1])) for x in demonstrated]
     assert probe.follow_slopes(points) == {"follow_x": pytest.approx(1.0)}  # y: no spread
     assert probe.follow_slopes(points[:2]) == {}
+
+
+@pytest.mark.parametrize("split", ["training", "held-out"])
+def test_a_split_probes_only_that_side_of_the_trainers_split(dataset_dir, monkeypatch, split):
+    reader = DatasetReader(dataset_dir)
+    train, held = split_episodes([e.task_index for e in reader.episodes], 0.2, 0)
+    assert train and held and not set(train) & set(held)
+    loaded: list[int] = []
+    load_episode = reader.load_episode
+
+    def remember(index, cameras=None):
+        loaded.append(index)
+        return load_episode(index, cameras)
+
+    monkeypatch.setattr(reader, "load_episode", remember)
+    monkeypatch.setattr(probe, "predicted_action", lambda p, obs, i, ahead, s: obs.joint_positions)
+    settings = ProbeSettings(episodes_per_task=5, before=(2,), split=split)
+    TcpProbe(None, WS1, settings).run(reader)
+    expected = train if split == "training" else held
+    assert sorted(loaded) == sorted(reader.episodes[k].index for k in expected)
