@@ -13,6 +13,9 @@ The run folder (`train.run_dir`, default `<output_dir>/train/<scene>-<policy>-<p
 decoded-frame cache `cache/`. Every file is written atomically. Killed and rerun with the same
 command, training continues from the last checkpoint; the per-step random streams are derived
 from (seed, rank, step), so a resumed run draws what the uninterrupted one would have.
+
+`train.init_from=CHECKPOINT` starts a new run from a policy checkpoint's (EMA) weights with a
+fresh optimizer and step 0, e.g. to train a finished run longer or to fine-tune it.
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ from switchvla.policy.checkpoint import (
     PolicyCheckpoint,
     load_weights,
     read_checkpoint,
+    resolve_checkpoint,
     save_checkpoint,
 )
 from switchvla.policy.configuration_switchvla import SwitchVLAConfig, make_config
@@ -91,6 +95,9 @@ class TrainSettings:
     run_dir: str | None
     lr_schedule: str = "constant"
     lr_min: float = 0.0
+    #: A policy checkpoint whose EMA weights start this run (fresh optimizer, step 0): longer
+    #: training of a finished run, or fine-tuning. A run folder's own `last.pt` wins (resume).
+    init_from: str | None = None
 
     @staticmethod
     def from_dict(raw: dict[str, Any]) -> TrainSettings:
@@ -262,6 +269,40 @@ def path_limits(raw: dict[str, Any]) -> PathLimits:
     return PathLimits.from_configs(robot, SafetyFilterConfig.from_dict(raw.get("controller")))
 
 
+def initialise_from(
+    path: str, model: SwitchVLAModel, ema: EMA, config: SwitchVLAConfig, data: TrainingData
+) -> None:
+    """Load a policy checkpoint's EMA weights into the model and its EMA copy.
+
+    The model configs must match (otherwise the weights mean something else); other
+    normalisation stats (another dataset) only warn: fine-tuning on new data is legitimate.
+    """
+    try:
+        source = read_checkpoint(path)
+    except CheckpointError as error:
+        raise SystemExit(f"error: train.init_from: {error}") from None
+    if source.model_config.to_dict() != config.to_dict():
+        theirs, ours = source.model_config.to_dict(), config.to_dict()
+        differ = sorted(k for k in set(theirs) | set(ours) if theirs.get(k) != ours.get(k))
+        raise SystemExit(
+            f"error: train.init_from={path}: its model config differs from this run's in "
+            f"{differ}; pass the policy/model overrides it was trained with"
+        )
+    for key, stats in data.stats.items():
+        other = source.stats.get(key)
+        if other is None or not (
+            np.allclose(other.mean, stats.mean) and np.allclose(other.std, stats.std)
+        ):
+            log.warning(
+                "train.init_from=%s was trained with other %r normalisation stats "
+                "(another dataset?); this run uses its own",
+                path,
+                key,
+            )
+    load_weights(model, source.weights, resolve_checkpoint(path))
+    ema.model.load_state_dict(model.state_dict())
+
+
 # --- the job ---------------------------------------------------------------------------------
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
@@ -354,6 +395,10 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
         metrics.resume(start_step)
         if process.main:
             log.info("resuming %s at step %d", run_dir, start_step)
+    elif settings.init_from:
+        initialise_from(settings.init_from, model, ema, config, data)
+        if process.main:
+            log.info("initialised from %s", settings.init_from)
     ema.model.to(process.device)
     if process.main:
         log.info(

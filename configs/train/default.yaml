@@ -22,3 +22,6 @@ eval_samples: 256
 checkpoint_every: 500
 # null: <output_dir>/train/<scene>-<policy>-<model preset>; the same command resumes there.
 run_dir: null
+# A policy checkpoint to start from (its EMA weights; fresh optimizer, step 0), e.g. to train a
+# finished run longer. null: random initialisation (+ the pretrained backbone where configured).
+init_from: null

@@ -25,7 +25,12 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from switchvla.io_utils import atomic_path
-from switchvla.policy.checkpoint import CHECKPOINT_DIR, POLICY_FILE, read_checkpoint
+from switchvla.policy.checkpoint import (
+    CHECKPOINT_DIR,
+    POLICY_FILE,
+    CheckpointError,
+    read_checkpoint,
+)
 
 RUN_FILES = ("config.yaml", "metrics.csv", "metrics.png")
 
@@ -189,6 +194,14 @@ def mount_summary(mount: dict | None) -> str:
     )
 
 
+def initial_steps(path: str) -> str:
+    """ " (its N steps)" for the checkpoint a run started from, where it is still readable."""
+    try:
+        return f" (its {read_checkpoint(path).step} steps)"
+    except CheckpointError:
+        return ""
+
+
 def model_card(run: Path, dest_name: str) -> str:
     checkpoint = read_checkpoint(run / CHECKPOINT_DIR / POLICY_FILE)
     config = OmegaConf.load(run / "config.yaml")
@@ -225,6 +238,11 @@ def model_card(run: Path, dest_name: str) -> str:
         f"python -m switchvla.train scene={config.scene.name} policy={policy.name} "
         f"dataset={dataset_argument} train={train.name} train.steps={checkpoint.step}"
     )
+    init_from = train.get("init_from")
+    start = ""
+    if init_from:
+        command += f" train.init_from={init_from}"
+        start = f", initialised from `{init_from}`{initial_steps(init_from)}"
     data = "; ".join(
         dataset_summary(d, c) for d, c in zip(datasets, collections, strict=True)
     ) or dataset_summary(None, Collection())
@@ -253,7 +271,7 @@ language `{model.language}` |
 | data | {data} |
 | budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
 lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then {schedule}), EMA {train.ema_decay}, \
-{train.threads} torch thread(s) on a 2-core CPU, {hours:.2f} h |
+{train.threads} torch thread(s) on a 2-core CPU, {hours:.2f} h{start} |
 | sampler | {sampler_summary(policy)} |
 | held-out (last evaluation, step {int(metrics["step"])}) | action MSE (normalised) \
 {held("action_mse")} (forward {held("action_mse_forward")}, rollback \

@@ -133,6 +133,31 @@ def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path):
         main(command(dataset_dir, resumed, 8, "policy=vla_base_contact"))
 
 
+def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path):
+    from switchvla.policy.ship import model_card
+
+    first, longer = tmp_path / "first", tmp_path / "longer"
+    main(command(dataset_dir, first, 2))
+    source = read_checkpoint(first)
+    # lr 0: the new run's steps leave the loaded weights exactly as they were
+    main(command(dataset_dir, longer, 2, f"train.init_from={first}", "train.lr=0.0"))
+    started = read_checkpoint(longer / "checkpoints" / "last.pt")
+    assert started.step == 2
+    for name, value in source.weights.items():
+        torch.testing.assert_close(started.weights[name], value, msg=name)
+    card = model_card(longer, "longer")
+    assert f"initialised from `{first}` (its 2 steps)" in card
+    assert f"train.init_from={first}" in card
+    with pytest.raises(SystemExit, match=r"init_from.*use_behavior"):
+        main(
+            command(
+                dataset_dir, tmp_path / "other", 2, "policy=vla_base", f"train.init_from={first}"
+            )
+        )
+    with pytest.raises(SystemExit, match=r"init_from.*no such checkpoint"):
+        main(command(dataset_dir, tmp_path / "none", 2, f"train.init_from={tmp_path / 'x'}"))
+
+
 @pytest.mark.parametrize("policy", ["vla_base", "vla_base_contact"])
 def test_table5_variants_train(dataset_dir, tmp_path, policy):
     main(command(dataset_dir, tmp_path / policy, 2, f"policy={policy}"))
