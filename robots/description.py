@@ -96,12 +96,19 @@ class CameraMount:
 
     def overrides(self, key: str = "robot.wrist_camera") -> list[str]:
         """Hydra overrides that set `key` to this mount."""
-        return [
-            f"{key}.body={self.body}",
-            f"{key}.xyz=[{','.join(repr(v) for v in self.xyz)}]",
-            f"{key}.rpy=[{','.join(repr(v) for v in self.rpy)}]",
-            f"{key}.fovy={self.fovy!r}",
-        ]
+        return field_overrides(key, self.to_dict())
+
+
+def field_overrides(key: str, values: dict[str, Any]) -> list[str]:
+    """`{"xyz": [0.1, 0, 1]}` under `key` -> `["key.xyz=[0.1,0.0,1.0]"]`: hydra overrides that
+    reproduce a recorded record exactly (floats by repr, lists without spaces)."""
+
+    def text(value: Any) -> str:
+        if isinstance(value, (list, tuple)):
+            return "[" + ",".join(text(v) for v in value) + "]"
+        return repr(value) if isinstance(value, float) else str(value)
+
+    return [f"{key}.{name}={text(value)}" for name, value in values.items()]
 
 
 @dataclass(frozen=True)

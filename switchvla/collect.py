@@ -267,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
                             robot_type=config.robot.name,
                             arm_names=tuple(a.name for a in config.robot.arms),
                             wrist_camera=config.robot.wrist_camera.to_dict(),
+                            top_camera=config.scene.top_camera.to_dict(),
                         ),
                     )
                 writer.write_episode(episode)

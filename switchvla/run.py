@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
 
     policy_spec = resolve_policy(args.policy, args.scene)
     try:
-        brought = policy_overrides(policy_spec, args.overrides)
+        brought = policy_overrides(policy_spec, args.overrides, args.scene)
     except CheckpointError as error:
         raise SystemExit(f"error: {error}") from None
     config = load_config([f"scene={args.scene}", *brought, *args.overrides])

@@ -428,6 +428,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             scene=data.reader.spec.scene,  # "a+b" for several scenes
             step=step,
             wrist_camera=data.reader.spec.wrist_camera,
+            top_cameras=data.reader.top_cameras,
             inference=inference.to_dict(),
             training={
                 "model": model.state_dict(),

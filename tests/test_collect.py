@@ -48,6 +48,8 @@ def test_collect_two_episodes_then_resume_without_duplicates(tmp_path):
 
     default = load_config(["scene=workstation1"]).robot.wrist_camera
     assert reader.spec.wrist_camera == default.to_dict()  # what the images were rendered from
+    top = load_config(["scene=workstation1"]).scene.top_camera
+    assert reader.spec.top_camera == top.to_dict()
     episode = reader.load_episode(reader.find_episode("lemon_to_plate", 0))
     assert episode.images["top"].shape[1:] == (64, 64, 3)
     phases = episode.phase.astype(int)

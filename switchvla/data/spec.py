@@ -13,6 +13,7 @@ from typing import Any
 from robots.description import CameraMount
 from switchvla.data.episode import EpisodeRecord
 from switchvla.data.layout import MAX_CHUNKS_SIZE, image_key
+from switchvla.sim.scene_config import CameraConfig
 
 POSE_NAMES = ("x", "y", "z", "qw", "qx", "qy", "qz")
 #: Per-frame columns LeRobot itself adds to every dataset.
@@ -39,6 +40,9 @@ class DatasetSpec:
     #: The wrist cameras' mount (`CameraMount.to_dict`) the images were rendered with; None:
     #: not recorded (datasets written before the mount was).
     wrist_camera: dict[str, Any] | None = None
+    #: The scene's top camera (`CameraConfig.to_dict`) the images were rendered with; None: not
+    #: recorded (datasets written before it was).
+    top_camera: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         for name in ("joint_names", "cameras", "object_names", "arm_names"):
@@ -50,6 +54,12 @@ class DatasetSpec:
             except (TypeError, ValueError) as error:
                 raise ValueError(f"dataset spec wrist_camera invalid: {error}") from None
             object.__setattr__(self, "wrist_camera", mount.to_dict())
+        if self.top_camera is not None:
+            try:
+                camera = CameraConfig.from_dict(dict(self.top_camera))
+            except (TypeError, ValueError) as error:
+                raise ValueError(f"dataset spec top_camera invalid: {error}") from None
+            object.__setattr__(self, "top_camera", camera.to_dict())
         self.validate()
 
     def validate(self) -> None:

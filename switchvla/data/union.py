@@ -51,6 +51,7 @@ class DatasetUnion:
                         f"{first.root} has {getattr(first.spec, field)}: datasets trained "
                         f"together must agree on {list(SHARED_FIELDS)}"
                     )
+        self.top_cameras  # noqa: B018 -- two views of one scene fail here, not mid-training
         self.tasks: list[str] = []  # instructions by union task index
         self.task_names: list[str] = []
         self.task_scenes: list[str] = []
@@ -89,6 +90,22 @@ class DatasetUnion:
     def scenes(self) -> list[str]:
         """The scenes in the order the datasets introduce them."""
         return list(dict.fromkeys(reader.spec.scene for reader in self.readers))
+
+    @cached_property
+    def top_cameras(self) -> dict[str, dict]:
+        """Scene -> the top camera its images were rendered with, for the scenes whose datasets
+        record one; two datasets of one scene with different top cameras are an error."""
+        cameras: dict[str, dict] = {}
+        for reader in self.readers:
+            camera, scene = reader.spec.top_camera, reader.spec.scene
+            if camera is None:
+                continue
+            if cameras.setdefault(scene, camera) != camera:
+                raise ValueError(
+                    f"dataset {reader.root} has top_camera {camera}, another {scene} dataset "
+                    f"{cameras[scene]}: datasets trained together must agree on each scene's view"
+                )
+        return cameras
 
     @cached_property
     def spec(self) -> DatasetSpec:

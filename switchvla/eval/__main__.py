@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
 
     render = "true" if args.videos > 0 or args.policy != "scripted" else "false"
     try:
-        brought = policy_overrides(args.policy, args.overrides)
+        brought = policy_overrides(args.policy, args.overrides, args.scene)
     except CheckpointError as error:
         parser.error(str(error))
     overrides = [f"scene={args.scene}", f"sim.render={render}", *brought, *args.overrides]
@@ -120,7 +120,9 @@ def main(argv: list[str] | None = None) -> int:
     result = {
         "policy": label,
         "scene": args.scene,
-        "wrist_camera": config.robot.wrist_camera.to_dict(),  # the views the trials rendered
+        # the views the trials rendered
+        "wrist_camera": config.robot.wrist_camera.to_dict(),
+        "top_camera": config.scene.top_camera.to_dict(),
         **summary,
     }
     write_json(args.out / "summary.json", result)

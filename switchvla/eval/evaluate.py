@@ -64,14 +64,14 @@ def make_policy(spec: str, env, config: AppConfig, seed: int):
     return load_policy(spec, config)
 
 
-def policy_overrides(spec: str, overrides: list[str]) -> list[str]:
-    """Config overrides a policy brings along: a checkpoint's wrist camera mount (less what
-    the user's `overrides` set), none for the scripted expert. Raises `CheckpointError`."""
+def policy_overrides(spec: str, overrides: list[str], scene: str) -> list[str]:
+    """Config overrides a policy brings along: a checkpoint's camera views on `scene` (less
+    what the user's `overrides` set), none for the scripted expert. Raises `CheckpointError`."""
     if spec == "scripted":
         return []
     from switchvla.policy.loading import camera_overrides
 
-    return camera_overrides(spec, overrides)
+    return camera_overrides(spec, overrides, scene)
 
 
 def _slug(name: str) -> str:

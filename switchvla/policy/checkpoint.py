@@ -24,6 +24,7 @@ from switchvla.io_utils import atomic_path
 from switchvla.policy.configuration_switchvla import SwitchVLAConfig
 from switchvla.policy.data import TaskTable
 from switchvla.policy.normalization import NormStats
+from switchvla.sim.scene_config import CameraConfig
 
 FORMAT = "switchvla-policy"
 VERSION = 1
@@ -55,6 +56,9 @@ class PolicyCheckpoint:
     #: The wrist cameras' mount of the training images (`CameraMount.to_dict`); None: not
     #: recorded (checkpoints of datasets written before the mount was).
     wrist_camera: dict[str, Any] | None = None
+    #: Scene -> its top camera (`CameraConfig.to_dict`) in the training images, for the scenes
+    #: whose data recorded one.
+    top_cameras: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def scenes(self) -> list[str]:
@@ -76,6 +80,8 @@ class PolicyCheckpoint:
         }
         if self.wrist_camera is not None:
             payload["wrist_camera"] = dict(self.wrist_camera)
+        if self.top_cameras:
+            payload["top_cameras"] = {k: dict(v) for k, v in self.top_cameras.items()}
         if with_training and self.training is not None:
             payload["training"] = self.training
         return payload
@@ -150,6 +156,7 @@ def read_checkpoint(path: str | Path) -> PolicyCheckpoint:
         inference=dict(payload.get("inference", {})),
         training=payload.get("training"),
         wrist_camera=_wrist_camera(payload.get("wrist_camera"), file),
+        top_cameras=_top_cameras(payload.get("top_cameras"), file),
     )
 
 
@@ -160,6 +167,16 @@ def _wrist_camera(raw: Any, file: Path) -> dict[str, Any] | None:
         return CameraMount.from_dict(dict(raw)).to_dict()
     except (TypeError, ValueError) as error:
         raise CheckpointError(file, f"bad wrist_camera ({error})") from None
+
+
+def _top_cameras(raw: Any, file: Path) -> dict[str, dict[str, Any]]:
+    try:
+        return {
+            str(scene): CameraConfig.from_dict(dict(camera)).to_dict()
+            for scene, camera in dict(raw or {}).items()
+        }
+    except (TypeError, ValueError) as error:
+        raise CheckpointError(file, f"bad top_cameras ({error})") from None
 
 
 def load_weights(

@@ -4,12 +4,12 @@
 policy needs travels in the file (EMA weights, model config, normalisation stats, tasks, home
 poses, inference settings); `config` (the evaluation's AppConfig) is only checked against it:
 robot size, scene, tasks and cameras must agree (a checkpoint of several scenes serves each of
-them), or a `CheckpointError` names the file and what differs. The wrist cameras are part of
-what a policy was trained on: `camera_overrides` turns the checkpoint's recorded mount into
-config overrides, which the evaluation and the demo apply before they build the simulator (an
-override the user gives for the same field wins, with a warning). Inference settings in
-`config.raw["policy"]["inference"]` (when the evaluation composes a policy group) override the
-checkpoint's.
+them), or a `CheckpointError` names the file and what differs. The camera views are part of
+what a policy was trained on: `camera_overrides` turns the checkpoint's recorded wrist mount
+and top camera into config overrides, which the evaluation and the demo apply before they
+build the simulator (an override the user gives for the same field wins, with a warning).
+Inference settings in `config.raw["policy"]["inference"]` (when the evaluation composes a
+policy group) override the checkpoint's.
 """
 
 from __future__ import annotations
@@ -31,32 +31,43 @@ from switchvla.policy.checkpoint import (
 )
 from switchvla.policy.inference import InferenceSettings, SwitchVLAPolicy
 from switchvla.policy.modeling_switchvla import SwitchVLAModel
+from switchvla.sim.scene_config import CameraConfig
 
 log = logging.getLogger(__name__)
 WRIST_CAMERA_KEY = "robot.wrist_camera"
+TOP_CAMERA_KEY = "scene.top_camera"
 
 
-def camera_overrides(policy: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> list[str]:
-    """Overrides that render the wrist cameras as the checkpoint's training images were, less
-    the fields the user's `overrides` set themselves; [] when the checkpoint records no mount."""
+def camera_overrides(
+    policy: str | Path, overrides: list[str] | tuple[str, ...] = (), scene: str | None = None
+) -> list[str]:
+    """Overrides that render the cameras as the checkpoint's training images were: its wrist
+    mount and `scene`'s top camera (the only scene's where None), less the fields the user's
+    `overrides` set themselves (with a warning); [] when the checkpoint records neither."""
     file = resolve_checkpoint(policy)
-    mount = read_checkpoint(file).wrist_camera
-    if mount is None:
-        return []
+    checkpoint = read_checkpoint(file)
+    if scene is None and len(checkpoint.scenes) == 1:
+        scene = checkpoint.scenes[0]
+    recorded: list[tuple[str, dict[str, Any], list[str]]] = []
+    if checkpoint.wrist_camera is not None:
+        mount = checkpoint.wrist_camera
+        recorded.append((WRIST_CAMERA_KEY, mount, CameraMount.from_dict(mount).overrides()))
+    top = checkpoint.top_cameras.get(scene or "")
+    if top is not None:
+        recorded.append((TOP_CAMERA_KEY, top, CameraConfig.from_dict(top).overrides()))
     own = {override_key(item) for item in overrides}
-    chosen = [
-        item
-        for item in CameraMount.from_dict(mount).overrides(WRIST_CAMERA_KEY)
-        if override_key(item) not in own
-    ]
-    kept = sorted(k for k in own if k.startswith(WRIST_CAMERA_KEY + "."))
-    if kept:
-        log.warning(
-            "%s was trained with wrist cameras %s; rendering with your %s instead",
-            file,
-            mount,
-            kept,
-        )
+    chosen: list[str] = []
+    for key, camera, items in recorded:
+        chosen += [item for item in items if override_key(item) not in own]
+        kept = sorted(k for k in own if k.startswith(key + "."))
+        if kept:
+            log.warning(
+                "%s was trained with %s %s; rendering with your %s instead",
+                file,
+                key,
+                camera,
+                kept,
+            )
     return chosen
 
 
@@ -97,15 +108,23 @@ def check_compatible(checkpoint: PolicyCheckpoint, config: AppConfig, file: Path
             problems.append(f"state observation needs objects {missing} absent from the scene")
     if problems:
         raise CheckpointError(file, "does not match the config: " + "; ".join(problems))
-    configured = config.robot.wrist_camera.to_dict()
-    if checkpoint.wrist_camera is not None and checkpoint.wrist_camera != configured:
-        log.warning(
-            "%s was trained with wrist cameras %s; the config renders %s (pass the checkpoint's "
-            "mount with camera_overrides)",
-            file,
-            checkpoint.wrist_camera,
-            configured,
-        )
+    for key, trained, configured in (
+        (WRIST_CAMERA_KEY, checkpoint.wrist_camera, config.robot.wrist_camera.to_dict()),
+        (
+            TOP_CAMERA_KEY,
+            checkpoint.top_cameras.get(config.scene.name),
+            config.scene.top_camera.to_dict(),
+        ),
+    ):
+        if trained is not None and trained != configured:
+            log.warning(
+                "%s was trained with %s %s; the config renders %s (pass the checkpoint's "
+                "views with camera_overrides)",
+                file,
+                key,
+                trained,
+                configured,
+            )
 
 
 def inference_settings(checkpoint: PolicyCheckpoint, config: AppConfig | None) -> InferenceSettings:

@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--ahead and --before must be >= 0")
     from switchvla.policy.loading import camera_overrides, load_policy
 
-    config = load_config([f"scene={args.scene}", *camera_overrides(args.policy)])
+    config = load_config([f"scene={args.scene}", *camera_overrides(args.policy, scene=args.scene)])
     policy = load_policy(args.policy, config, device="cpu")
     settings = ProbeSettings(
         args.episodes_per_task,

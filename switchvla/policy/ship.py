@@ -57,6 +57,7 @@ class Collection:
     tasks: tuple[str, ...] = ()  # the collected tasks, in order of first appearance
     seed_base: int = 0
     wrist_camera: dict | None = None  # the mount the images were rendered from
+    top_camera: dict | None = None  # the scene camera the images were rendered from
 
 
 def dataset_list(value) -> list[str]:
@@ -97,6 +98,7 @@ def collection_settings(dataset: str | None) -> Collection:
         tasks=tuple(counts),
         seed_base=min(e.seed for e in episodes),
         wrist_camera=reader.spec.wrist_camera,
+        top_camera=reader.spec.top_camera,
     )
 
 
@@ -146,6 +148,7 @@ def collect_command(scene: str, dataset: str, collection: Collection) -> str:
     if collection.seed_base:
         flags += f" --seed-base {collection.seed_base}"
     flags += "".join(f" {item}" for item in mount_overrides(collection.wrist_camera))
+    flags += "".join(f" {item}" for item in top_camera_overrides(scene, collection.top_camera))
     return (
         f"python -m switchvla.collect --scene {scene} "
         f"--episodes-per-task {collection.episodes_per_task} --out {dataset} --workers 2{flags}"
@@ -161,6 +164,20 @@ def mount_overrides(mount: dict | None) -> list[str]:
 
     default = load_config().robot.wrist_camera.overrides()
     return [item for item in CameraMount.from_dict(mount).overrides() if item not in default]
+
+
+def top_camera_overrides(scene: str, camera: dict | None) -> list[str]:
+    """The `scene.top_camera.*` overrides that reproduce `camera` from the scene config's."""
+    from switchvla.config import group_choices, load_config
+    from switchvla.sim.scene_config import CameraConfig
+
+    if camera is None:
+        return []
+    items = CameraConfig.from_dict(camera).overrides()
+    if scene not in group_choices("scene"):
+        return items
+    default = load_config([f"scene={scene}"]).scene.top_camera.overrides()
+    return [item for item in items if item not in default]
 
 
 def task_names(scene: str) -> list[str]:
@@ -192,6 +209,20 @@ def mount_summary(mount: dict | None) -> str:
         f"on `{mount['body']}` at xyz ({xyz}) m, rpy ({rpy}) rad, fovy {mount['fovy']:g} deg "
         "(eval and run render these)"
     )
+
+
+def top_camera_summary(cameras: dict[str, dict], scenes: list[str]) -> str:
+    if not cameras:
+        return "not recorded (the scene config's when the data was collected)"
+    parts = []
+    for scene in scenes:
+        camera = cameras.get(scene)
+        if camera is None:
+            parts.append(f"{scene}: not recorded")
+            continue
+        xyz, lookat = (", ".join(f"{v:g}" for v in camera[k]) for k in ("xyz", "lookat"))
+        parts.append(f"{scene}: at ({xyz}) m looking at ({lookat}), fovy {camera['fovy']:g} deg")
+    return "; ".join(parts) + " (eval and run render these)"
 
 
 def initial_steps(path: str) -> str:
@@ -268,6 +299,7 @@ def model_card(run: Path, dest_name: str) -> str:
 ({", ".join(model.cameras)} at {model.image_size}x{model.image_size}), K = {model.chunk_size}, \
 language `{model.language}` |
 | wrist cameras | {mount_summary(checkpoint.wrist_camera)} |
+| top camera | {top_camera_summary(checkpoint.top_cameras, checkpoint.scenes)} |
 | data | {data} |
 | budget | {checkpoint.step} steps x batch {train.batch_size} = {samples:,} samples, \
 lr {train.lr} (AdamW, {train.warmup_steps} warm-up steps, then {schedule}), EMA {train.ema_decay}, \

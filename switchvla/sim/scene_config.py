@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from robots.description import field_overrides
 from robots.obstacles import BoxObstacle
 
 #: Object shapes; `size` means: box half-extents (x, y, z); cylinder (radius, half-height);
@@ -25,9 +26,47 @@ class TableConfig:
 
 @dataclass(frozen=True)
 class CameraConfig:
+    """The scene's fixed camera: position and look-at point in the table-top frame, vertical
+    field of view in degrees. Datasets and checkpoints record it, as the wrist mount: a policy
+    is only valid for the view it was trained on."""
+
     xyz: tuple[float, float, float]
     lookat: tuple[float, float, float]
     fovy: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "xyz": [float(v) for v in self.xyz],
+            "lookat": [float(v) for v in self.lookat],
+            "fovy": float(self.fovy),
+        }
+
+    @staticmethod
+    def from_dict(raw: dict[str, Any]) -> CameraConfig:
+        unknown = sorted(set(raw) - {"xyz", "lookat", "fovy"})
+        if unknown:
+            raise ValueError(f"top camera: unknown fields {unknown}; valid: xyz, lookat, fovy")
+        try:
+            camera = CameraConfig(
+                xyz=tuple(float(v) for v in raw["xyz"]),
+                lookat=tuple(float(v) for v in raw["lookat"]),
+                fovy=float(raw["fovy"]),
+            )
+        except KeyError as error:
+            raise ValueError(
+                f"top camera lacks {error.args[0]!r}; needs xyz, lookat, fovy"
+            ) from None
+        if len(camera.xyz) != 3 or len(camera.lookat) != 3:
+            raise ValueError(f"top camera xyz and lookat need 3 values each, got {raw}")
+        if not 0.0 < camera.fovy < 180.0:
+            raise ValueError(f"top camera fovy {camera.fovy} must lie in (0, 180) degrees")
+        if np.allclose(camera.xyz, camera.lookat):
+            raise ValueError(f"top camera xyz and lookat coincide: {list(camera.xyz)}")
+        return camera
+
+    def overrides(self, key: str = "scene.top_camera") -> list[str]:
+        """Hydra overrides that set `key` to this camera."""
+        return field_overrides(key, self.to_dict())
 
 
 @dataclass(frozen=True)
@@ -152,7 +191,7 @@ class SceneConfig:
                     height=float(raw["table"]["height"]),
                     rgba=tuple(raw["table"]["rgba"]),
                 ),
-                top_camera=CameraConfig(**raw["top_camera"]),
+                top_camera=CameraConfig.from_dict(dict(raw["top_camera"])),
                 fixtures=tuple(FixtureConfig(**f) for f in raw.get("fixtures", [])),
                 sliding_doors=tuple(SlidingDoorConfig(**d) for d in raw.get("sliding_doors", [])),
                 objects=tuple(objects),

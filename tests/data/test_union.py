@@ -10,7 +10,7 @@ import pytest
 from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.data.synthetic import synthetic_episode, write_synthetic_dataset
 from switchvla.data.union import DatasetUnion, dataset_roots
-from tests.policy.helpers import TASKS, TASKS_WS2, WRIST_CAMERA, make_dataset
+from tests.policy.helpers import TASKS, TASKS_WS2, TOP_CAMERA, WRIST_CAMERA, make_dataset
 
 
 @pytest.fixture(scope="module")
@@ -100,6 +100,20 @@ def test_datasets_rendered_from_another_wrist_mount_are_refused(two_scenes, tmp_
     assert DatasetReader(other).spec.wrist_camera == mount
     with pytest.raises(ValueError, match=r"wrist_camera .*'fovy': 60.0"):
         DatasetUnion.open([ws1, other])
+
+
+def test_each_scene_keeps_its_top_camera_and_one_scene_has_one(two_scenes, tmp_path):
+    ws1, ws2 = two_scenes
+    union = DatasetUnion.open([ws1, ws2])
+    assert union.top_cameras == {"workstation1": TOP_CAMERA, "workstation2": TOP_CAMERA}
+    wide = {**TOP_CAMERA, "fovy": 58.0}
+    other_ws2 = make_dataset(
+        tmp_path / "ws2-wide", episodes_per_task=1, length=10, size=16,
+        scene="workstation2", tasks=TASKS_WS2, top_camera=wide,
+    )  # fmt: skip
+    assert DatasetUnion.open([ws1, other_ws2]).top_cameras["workstation2"] == wide
+    with pytest.raises(ValueError, match=r"top_camera .*'fovy': 58.0.*each scene's view"):
+        DatasetUnion.open([ws2, other_ws2])
 
 
 def test_dataset_list_errors(tmp_path):

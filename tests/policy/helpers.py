@@ -22,6 +22,9 @@ WRIST_CAMERA = {
     "rpy": [-2.7053, 0.0, -1.5707963],
     "fovy": 75.0,
 }
+#: A top camera for the synthetic datasets: closer and narrower than the scenes' default, so
+#: that a test can tell the recorded view from the config's.
+TOP_CAMERA = {"xyz": [0.4, 0.0, 1.35], "lookat": [0.62, 0.0, 0.0], "fovy": 42.0}
 #: The workstation2 tasks, as in configs/scene/workstation2.yaml.
 TASKS_WS2 = (
     ("red_gum_to_plate", "pick up red gum place on plate", "right"),
@@ -40,6 +43,7 @@ def make_dataset(
     scene: str = "workstation1",
     tasks=TASKS,
     wrist_camera: dict | None = WRIST_CAMERA,
+    top_camera: dict | None = TOP_CAMERA,
 ) -> Path:
     """A 4-task dataset of synthetic episodes (the middle third of each in contact)."""
     episodes = [
@@ -57,4 +61,4 @@ def make_dataset(
         for name, instruction, arm in tasks
         for seed in range(episodes_per_task)
     ]
-    return write_synthetic_dataset(root, episodes, wrist_camera=wrist_camera)
+    return write_synthetic_dataset(root, episodes, wrist_camera=wrist_camera, top_camera=top_camera)

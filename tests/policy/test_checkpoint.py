@@ -19,7 +19,7 @@ from switchvla.policy.loading import build_model, camera_overrides, load_policy
 from switchvla.policy.modeling_switchvla import SwitchVLAModel
 from switchvla.policy.normalization import NormStats
 from switchvla.sim.observation import Observation
-from tests.policy.helpers import TASKS, WRIST_CAMERA
+from tests.policy.helpers import TASKS, TOP_CAMERA, WRIST_CAMERA
 from tests.policy.test_model import inputs_for
 
 
@@ -167,4 +167,33 @@ def test_the_wrist_mount_travels_with_the_checkpoint_into_the_config(
     payload["wrist_camera"] = {"body": "panda_hand", "xyz": [0.0, 0.0]}
     torch.save(payload, tmp_path / "bad.pt")
     with pytest.raises(CheckpointError, match=r"bad wrist_camera .*'rpy'"):
+        read_checkpoint(tmp_path / "bad.pt")
+
+
+def test_the_top_camera_of_the_evaluated_scene_travels_with_the_checkpoint(
+    tmp_path, tiny_config, app_config, caplog
+):
+    """A checkpoint records each training scene's top camera; the overrides bring the one of
+    the scene asked for (the only one's by default) and nothing for a scene it lacks."""
+    checkpoint, _ = make_checkpoint(tiny_config, app_config)
+    checkpoint.top_cameras = {"workstation1": TOP_CAMERA}
+    file = tmp_path / "policy.pt"
+    save_checkpoint(file, checkpoint, with_training=False)
+    assert read_checkpoint(file).top_cameras == {"workstation1": TOP_CAMERA}
+    for scene in ("workstation1", None):
+        config = load_config(["scene=workstation1", *camera_overrides(file, scene=scene)])
+        assert config.scene.top_camera.to_dict() == TOP_CAMERA
+    assert camera_overrides(file, scene="workstation2") == []
+    with caplog.at_level("WARNING"):
+        overrides = camera_overrides(file, ["scene.top_camera.fovy=50.0"])
+    assert "rendering with your ['scene.top_camera.fovy']" in caplog.text
+    assert "scene.top_camera.fovy=42.0" not in overrides
+    with caplog.at_level("WARNING"):
+        load_policy(file, app_config)  # the default view: loads, and says so
+    assert "scene.top_camera" in caplog.text and "the config renders" in caplog.text
+
+    payload = torch.load(file, weights_only=True)
+    payload["top_cameras"] = {"workstation1": {"xyz": [0, 0, 1], "lookat": [1, 0, 0], "fovy": 0}}
+    torch.save(payload, tmp_path / "bad.pt")
+    with pytest.raises(CheckpointError, match=r"bad top_cameras .*fovy 0.0 must lie in"):
         read_checkpoint(tmp_path / "bad.pt")

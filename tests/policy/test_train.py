@@ -15,7 +15,7 @@ import torch
 from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.policy.checkpoint import read_checkpoint
 from switchvla.train import TrainSettings, learning_rate, main, prepare_overrides
-from tests.policy.helpers import WRIST_CAMERA
+from tests.policy.helpers import TOP_CAMERA, WRIST_CAMERA
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -218,6 +218,10 @@ def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
     assert shipped.wrist_camera == DatasetReader(dataset_dir).spec.wrist_camera == WRIST_CAMERA
     card = (dest / "MODEL_CARD.md").read_text()
     assert "| wrist cameras | on `panda_hand` at xyz (0.06, 0, 0.03) m, rpy (-2.7053" in card
+    assert shipped.top_cameras == {"workstation1": TOP_CAMERA}
+    assert "| top camera | workstation1: at (0.4, 0, 1.35) m looking at (0.62, 0, 0)" in card
+    assert "scene.top_camera.xyz=[0.4,0.0,1.35]" in card  # the collect command
+    assert "scene.top_camera.fovy=42.0" in card
     assert "robot.wrist_camera.rpy=[-2.7053,0.0,-1.5707963]" in card  # the collect command
     assert "2 steps x batch 4 = 8 samples" in card
     assert "then cosine to 1e-05 at step 2" in card
@@ -247,8 +251,9 @@ def test_eval_renders_the_wrist_views_the_checkpoint_was_trained_on(dataset_dir,
         return json.loads(result.stdout)
 
     # rpy from the checkpoint (not the config's default), fovy from the command line.
-    rendered = evaluate("mine", "robot.wrist_camera.fovy=60.0")["wrist_camera"]
-    assert rendered == {**WRIST_CAMERA, "fovy": 60.0}
+    rendered = evaluate("mine", "robot.wrist_camera.fovy=60.0")
+    assert rendered["wrist_camera"] == {**WRIST_CAMERA, "fovy": 60.0}
+    assert rendered["top_camera"] == TOP_CAMERA  # the recorded scene view
 
 
 def test_one_policy_trains_on_both_workstations(dataset_dir, tmp_path):

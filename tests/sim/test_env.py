@@ -102,3 +102,18 @@ def test_object_pose_override_places_the_object():
     env = make_env("workstation2", "sim.render=false")
     obs = env.reset(0, object_xy_yaw={"red_gum": (0.40, -0.30, 0.0)})
     np.testing.assert_allclose(obs.object_poses["red_gum"][:2], [0.40, -0.30], atol=0.005)
+
+
+def test_a_bad_top_camera_names_the_field():
+    with pytest.raises(ValueError, match=r"top camera fovy 200.0 must lie in \(0, 180\)"):
+        load_config(["scene=workstation1", "scene.top_camera.fovy=200"])
+    with pytest.raises(ValueError, match="top camera xyz and lookat coincide"):
+        load_config(["scene=workstation1", "scene.top_camera.lookat=[-0.15,0.0,1.25]"])
+
+
+def test_top_camera_overrides_reproduce_the_camera():
+    from switchvla.sim.scene_config import CameraConfig
+
+    camera = CameraConfig.from_dict({"xyz": [0.4, 0.0, 1.35], "lookat": [0.62, 0, 0], "fovy": 42})
+    again = load_config(["scene=workstation1", *camera.overrides()]).scene.top_camera
+    assert again == camera != load_config(["scene=workstation1"]).scene.top_camera
