@@ -77,26 +77,36 @@ class CameraMount:
 
     @staticmethod
     def from_dict(raw: dict[str, Any]) -> CameraMount:
-        try:
-            mount = CameraMount(
-                body=str(raw["body"]),
-                xyz=tuple(float(v) for v in raw["xyz"]),
-                rpy=tuple(float(v) for v in raw["rpy"]),
-                fovy=float(raw["fovy"]),
-            )
-        except KeyError as error:
-            raise ValueError(
-                f"camera mount lacks {error.args[0]!r}; needs body, xyz, rpy, fovy"
-            ) from None
-        if len(mount.xyz) != 3 or len(mount.rpy) != 3:
-            raise ValueError(f"camera mount xyz and rpy need 3 values each, got {raw}")
-        if not 0.0 < mount.fovy < 180.0:
-            raise ValueError(f"camera mount fovy {mount.fovy} must lie in (0, 180) degrees")
-        return mount
+        return CameraMount(
+            **camera_fields(raw, "camera mount", strings=("body",), vectors=("xyz", "rpy"))
+        )
 
     def overrides(self, key: str = "robot.wrist_camera") -> list[str]:
         """Hydra overrides that set `key` to this mount."""
         return field_overrides(key, self.to_dict())
+
+
+def camera_fields(
+    raw: dict[str, Any], what: str, *, vectors: tuple[str, ...], strings: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    """A recorded camera's fields, checked: `strings`, 3-vectors `vectors` and a vertical field
+    of view `fovy` in (0, 180) degrees; errors name `what` and the field."""
+    needed = (*strings, *vectors, "fovy")
+    unknown = sorted(set(raw) - set(needed))
+    missing = [name for name in needed if name not in raw]
+    if unknown or missing:
+        raise ValueError(
+            f"{what} lacks {missing} / has unknown {unknown}; needs {', '.join(needed)}"
+        )
+    values: dict[str, Any] = {name: str(raw[name]) for name in strings}
+    for name in vectors:
+        values[name] = tuple(float(v) for v in raw[name])
+        if len(values[name]) != 3:
+            raise ValueError(f"{what} {name} needs 3 values, got {list(values[name])}")
+    values["fovy"] = float(raw["fovy"])
+    if not 0.0 < values["fovy"] < 180.0:
+        raise ValueError(f"{what} fovy {values['fovy']} must lie in (0, 180) degrees")
+    return values
 
 
 def field_overrides(key: str, values: dict[str, Any]) -> list[str]:

@@ -48,18 +48,13 @@ class DatasetSpec:
         for name in ("joint_names", "cameras", "object_names", "arm_names"):
             object.__setattr__(self, name, tuple(str(v) for v in getattr(self, name)))
         object.__setattr__(self, "image_size", tuple(int(v) for v in self.image_size))
-        if self.wrist_camera is not None:
-            try:
-                mount = CameraMount.from_dict(dict(self.wrist_camera))
-            except (TypeError, ValueError) as error:
-                raise ValueError(f"dataset spec wrist_camera invalid: {error}") from None
-            object.__setattr__(self, "wrist_camera", mount.to_dict())
-        if self.top_camera is not None:
-            try:
-                camera = CameraConfig.from_dict(dict(self.top_camera))
-            except (TypeError, ValueError) as error:
-                raise ValueError(f"dataset spec top_camera invalid: {error}") from None
-            object.__setattr__(self, "top_camera", camera.to_dict())
+        for name, view in (("wrist_camera", CameraMount), ("top_camera", CameraConfig)):
+            if getattr(self, name) is not None:  # recorded: checked and in canonical form
+                try:
+                    record = view.from_dict(dict(getattr(self, name))).to_dict()
+                except (TypeError, ValueError) as error:
+                    raise ValueError(f"dataset spec {name} invalid: {error}") from None
+                object.__setattr__(self, name, record)
         self.validate()
 
     def validate(self) -> None:

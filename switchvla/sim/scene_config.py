@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from robots.description import field_overrides
+from robots.description import camera_fields, field_overrides
 from robots.obstacles import BoxObstacle
 
 #: Object shapes; `size` means: box half-extents (x, y, z); cylinder (radius, half-height);
@@ -43,23 +43,7 @@ class CameraConfig:
 
     @staticmethod
     def from_dict(raw: dict[str, Any]) -> CameraConfig:
-        unknown = sorted(set(raw) - {"xyz", "lookat", "fovy"})
-        if unknown:
-            raise ValueError(f"top camera: unknown fields {unknown}; valid: xyz, lookat, fovy")
-        try:
-            camera = CameraConfig(
-                xyz=tuple(float(v) for v in raw["xyz"]),
-                lookat=tuple(float(v) for v in raw["lookat"]),
-                fovy=float(raw["fovy"]),
-            )
-        except KeyError as error:
-            raise ValueError(
-                f"top camera lacks {error.args[0]!r}; needs xyz, lookat, fovy"
-            ) from None
-        if len(camera.xyz) != 3 or len(camera.lookat) != 3:
-            raise ValueError(f"top camera xyz and lookat need 3 values each, got {raw}")
-        if not 0.0 < camera.fovy < 180.0:
-            raise ValueError(f"top camera fovy {camera.fovy} must lie in (0, 180) degrees")
+        camera = CameraConfig(**camera_fields(raw, "top camera", vectors=("xyz", "lookat")))
         if np.allclose(camera.xyz, camera.lookat):
             raise ValueError(f"top camera xyz and lookat coincide: {list(camera.xyz)}")
         return camera
