@@ -135,9 +135,10 @@ def model_config_from(policy: dict[str, Any], object_names: list[str]) -> Switch
         action_loss_weight=float(weights.get("action", 1.0)),
         contact_loss_weight=float(weights.get("contact", 1e-2)),
         behavior_loss_weight=float(weights.get("behavior", 1e-4)),
+        object_position_loss_weight=float(weights.get("object_position", 0.0)),
         pretrained_path=policy.get("pretrained_path"),
     )
-    if overrides["observation"] == "state":
+    if overrides["observation"] == "state" or overrides["object_position_loss_weight"] > 0:
         overrides["object_names"] = list(object_names)
     return make_config(str(policy["model"]), **overrides)
 

@@ -48,13 +48,19 @@ class SwitchVLAConfig:
     chunk_size: int = 50
     action_dim: int = 16
     state_dim: int = 16
-    object_names: list[str] = field(default_factory=list)  # observation == "state"
+    #: The scene objects, in dataset order: the state observation's tokens, and the targets of
+    #: the object-position loss.
+    object_names: list[str] = field(default_factory=list)
     use_previous_instruction: bool = True
     use_contact: bool = True
     use_behavior: bool = True
     action_loss_weight: float = 1.0
     contact_loss_weight: float = 1e-2
     behavior_loss_weight: float = 1e-4
+    #: Auxiliary (training only, 0: off): a head on the condition tokens predicts every
+    #: object's table xy at the current frame, so that the images have to be read for where
+    #: the objects are, not only the joints for where the arm is heading.
+    object_position_loss_weight: float = 0.0
     num_inference_steps: int = 10
     #: t ~ Beta(alpha, 1) * (1 - t_min) + t_min, as openpi samples the flow-matching time.
     time_beta_alpha: float = 1.5
@@ -146,6 +152,10 @@ class SwitchVLAConfig:
                 raise bad("vision.projection_dim", "must equal text.d_model")
         elif not self.object_names:
             raise bad("object_names", "the state observation needs the objects' names")
+        if self.object_position_loss_weight < 0:
+            raise bad("object_position_loss_weight", f"{self.object_position_loss_weight} < 0")
+        if self.object_position_loss_weight > 0 and not self.object_names:
+            raise bad("object_names", "the object-position loss needs the objects' names")
         for key in ("d_model", "encoder_layers", "decoder_layers", "max_position_embeddings"):
             if key not in self.text:
                 raise bad("text", f"lacks {key!r}")

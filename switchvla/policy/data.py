@@ -22,7 +22,7 @@ from switchvla.data.union import DatasetUnion
 from switchvla.policy.configuration_switchvla import SwitchVLAConfig
 from switchvla.policy.frame_cache import open_frame_caches
 from switchvla.policy.language import InstructionEncoder, InstructionTokens
-from switchvla.policy.modeling_switchvla import ModelInputs, Targets
+from switchvla.policy.modeling_switchvla import POSE_DIM, ModelInputs, Targets
 from switchvla.policy.normalization import NormStats
 from switchvla.policy.sampling import (
     SwitchSampler,
@@ -63,6 +63,7 @@ class Batch:
     actions: np.ndarray  # (B, K, D) normalised
     images: np.ndarray | None = None  # (B, cameras, S, S, 3) uint8
     object_poses: np.ndarray | None = None  # (B, 7 * objects) normalised
+    object_xy: np.ndarray | None = None  # (B, 2 * objects) normalised: auxiliary targets
 
     def __len__(self) -> int:
         return len(self.state)
@@ -147,17 +148,28 @@ class TrainingData:
             "state": NormStats.fit(self.arrays.state[train_frames]),
             "action": NormStats.fit(self.arrays.action[train_frames]),
         }
-        if config.observation == "state":
+        needs = [
+            what
+            for what, used in (
+                ("the state observation", config.observation == "state"),
+                ("the object-position loss", config.object_position_loss_weight > 0),
+            )
+            if used
+        ]
+        if needs:
             if self.arrays.object_poses is None:
                 raise ValueError(
                     f"dataset {root} has no object poses (or lists datasets with different "
-                    "objects): the state observation needs them"
+                    f"objects): {' and '.join(needs)} needs them"
                 )
             if list(config.object_names) != self.object_names:
                 raise ValueError(
                     f"model object_names {config.object_names} != dataset's {self.object_names}"
                 )
+        if config.observation == "state":
             self.stats["object_poses"] = NormStats.fit(self.arrays.object_poses[train_frames])
+        if config.object_position_loss_weight > 0:
+            self.stats["object_xy"] = NormStats.fit(self.object_xy(train_frames))
         self.sampler = SwitchSampler(
             len(self.tasks.names),
             config.chunk_size,
@@ -189,6 +201,11 @@ class TrainingData:
             return HomePoses({n: stored[n] for n in self.tasks.names}, limits)
         firsts = first_actions(self.reader.episodes, self.arrays.action)
         return HomePoses.from_episodes(firsts, limits)
+
+    def object_xy(self, frames: np.ndarray) -> np.ndarray:
+        """(N, 2 * objects): each object's x, y (the first two of its pose values)."""
+        poses = self.arrays.object_poses[frames]
+        return poses.reshape(len(frames), -1, POSE_DIM)[:, :, :2].reshape(len(frames), -1)
 
     def frames_of(self, episodes: list[int]) -> np.ndarray:
         if not episodes:
@@ -244,6 +261,8 @@ class TrainingData:
             batch.images = images
         if self.config.observation == "state":
             batch.object_poses = self.stats["object_poses"].normalize(arrays.object_poses[frames])
+        if "object_xy" in self.stats:
+            batch.object_xy = self.stats["object_xy"].normalize(self.object_xy(frames))
         return batch
 
     def eval_batches(self, n_samples: int, batch_size: int, seed: int) -> list[Batch]:
@@ -274,5 +293,6 @@ def to_model(
         actions=torch.from_numpy(np.ascontiguousarray(batch.actions, dtype=np.float32)),
         contact=torch.from_numpy(batch.contact),
         behavior=torch.from_numpy(batch.behavior),
+        object_xy=None if batch.object_xy is None else torch.from_numpy(batch.object_xy),
     )
     return inputs.to(device), targets.to(device)

@@ -54,6 +54,9 @@ def evaluate(
         losses = model(inputs, targets, generator=generator)
         sums["flow_loss"] += float(losses["action"]) * n
         counts["flow_loss"] += n
+        if "object_position" in losses:  # normalised units: 1.0 = the mean placement
+            sums["object_xy_mse"] += float(losses["object_position"]) * n
+            counts["object_xy_mse"] += n
         if prediction.contact_probability is not None:
             hits = (prediction.contact_probability >= 0.5).float() == targets.contact
             sums["contact_acc"] += float(hits.sum())

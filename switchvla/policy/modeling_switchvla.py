@@ -6,6 +6,7 @@
         [5 condition tokens | 1 proprio token | K noisy action tokens], cross-attending to it
     heads (2-layer SiLU MLPs)
         condition tokens -> contact logit (BCE) and behavior logits (3-way CE)
+                            (+ each object's table xy (MSE), an optional auxiliary loss)
         action tokens    -> flow-matching velocity (MSE)
 
 Choices the paper leaves open, and why:
@@ -79,9 +80,15 @@ class Targets:
     actions: torch.Tensor  # (B, K, action_dim), normalised
     contact: torch.Tensor  # (B,) c_t in {0, 1}
     behavior: torch.Tensor  # (B,) long in {0 forward, 1 rollback, 2 advance}
+    object_xy: torch.Tensor | None = None  # (B, 2 * objects) normalised (auxiliary loss)
 
     def to(self, device: torch.device | str) -> Targets:
-        return Targets(self.actions.to(device), self.contact.to(device), self.behavior.to(device))
+        return Targets(
+            self.actions.to(device),
+            self.contact.to(device),
+            self.behavior.to(device),
+            None if self.object_xy is None else self.object_xy.to(device),
+        )
 
 
 @dataclass
@@ -138,6 +145,13 @@ class SwitchVLAModel(nn.Module):
         self.condition_head = (
             two_layer_mlp(config.compressed_condition_tokens * d, hidden, self.n_condition_outputs)
             if self.n_condition_outputs
+            else None
+        )
+        self.object_head = (
+            two_layer_mlp(
+                config.compressed_condition_tokens * d, hidden, 2 * len(config.object_names)
+            )
+            if config.object_position_loss_weight > 0
             else None
         )
         self.register_buffer(
@@ -226,10 +240,11 @@ class SwitchVLAModel(nn.Module):
         return self.action_time_mlp(torch.cat([actions, time_features.to(actions.dtype)], -1))
 
     def condition_outputs(self, prefix_hidden: torch.Tensor) -> torch.Tensor | None:
-        if self.condition_head is None:
-            return None
-        prefix = self.config.compressed_condition_tokens
-        return self.condition_head(prefix_hidden[:, :prefix].flatten(1))
+        """The condition heads' outputs side by side: [contact, behavior (3), object xy]."""
+        prefix = prefix_hidden[:, : self.config.compressed_condition_tokens].flatten(1)
+        heads = (self.condition_head, self.object_head)
+        outputs = [head(prefix) for head in heads if head is not None]
+        return torch.cat(outputs, dim=-1) if outputs else None
 
     def decode(
         self, encoded: Encoded, state: torch.Tensor, noisy: torch.Tensor, time: torch.Tensor
@@ -249,15 +264,17 @@ class SwitchVLAModel(nn.Module):
 
     def split_heads(
         self, heads: torch.Tensor | None
-    ) -> tuple[torch.Tensor | None, torch.Tensor | None]:
-        """(contact logit (B,), behavior logits (B, 3)) from the condition head's output."""
+    ) -> tuple[torch.Tensor | None, torch.Tensor | None, torch.Tensor | None]:
+        """(contact logit (B,), behavior logits (B, 3), object xy (B, 2 * objects)) from
+        `condition_outputs`; None for a head the config does not have."""
         if heads is None:
-            return None, None
+            return None, None, None
         heads = heads.float()
         contact = heads[:, 0] if self.config.use_contact else None
         offset = int(self.config.use_contact)
         behavior = heads[:, offset : offset + N_BEHAVIORS] if self.config.use_behavior else None
-        return contact, behavior
+        positions = heads[:, self.n_condition_outputs :] if self.object_head is not None else None
+        return contact, behavior, positions
 
     # --- training -------------------------------------------------------------------------------
     def forward(
@@ -268,7 +285,8 @@ class SwitchVLAModel(nn.Module):
         time: torch.Tensor | None = None,
         generator: torch.Generator | None = None,
     ) -> dict[str, torch.Tensor]:
-        """Losses: total = w_a MSE(velocity) + w_c BCE(contact) + w_b CE(behavior)."""
+        """Losses: total = w_a MSE(velocity) + w_c BCE(contact) + w_b CE(behavior)
+        (+ w_o MSE(object xy), the auxiliary loss, where configured)."""
         config = self.config
         actions = targets.actions
         device = actions.device
@@ -287,7 +305,12 @@ class SwitchVLAModel(nn.Module):
         velocity, heads = self.decode(encoded, inputs.state, noisy, time)
         losses = {"action": F.mse_loss(velocity.float(), velocity_target.float())}
         total = config.action_loss_weight * losses["action"]
-        contact, behavior = self.split_heads(heads)
+        contact, behavior, positions = self.split_heads(heads)
+        if positions is not None:
+            if targets.object_xy is None:
+                raise ValueError("the object-position loss needs targets.object_xy")
+            losses["object_position"] = F.mse_loss(positions, targets.object_xy.float())
+            total = total + config.object_position_loss_weight * losses["object_position"]
         if contact is not None:
             losses["contact"] = F.binary_cross_entropy_with_logits(contact, targets.contact.float())
             total = total + config.contact_loss_weight * losses["contact"]
@@ -348,7 +371,7 @@ class SwitchVLAModel(nn.Module):
         return encoded, expert
 
     def _conditions(self, expert: CachedExpert) -> tuple[torch.Tensor | None, torch.Tensor | None]:
-        contact, behavior = self.split_heads(self.condition_outputs(expert.prefix_hidden))
+        contact, behavior, _ = self.split_heads(self.condition_outputs(expert.prefix_hidden))
         return (
             None if contact is None else torch.sigmoid(contact),
             None if behavior is None else behavior.softmax(-1),

@@ -52,6 +52,38 @@ def test_forward_backward_gives_finite_losses_and_gradients(tiny_config, encoder
     assert all(torch.isfinite(p.grad).all() for _, p in trainable)
 
 
+def test_object_position_loss_trains_the_images_to_say_where_objects_are(tiny_config, encoder):
+    """The auxiliary head adds its weighted MSE to the total, its gradient reaches the vision
+    tower, and inference outputs keep their layout (contact and behavior unchanged)."""
+    config = tiny_config.with_overrides(
+        object_names=["lemon", "plate"], object_position_loss_weight=0.5
+    )
+    torch.manual_seed(0)
+    model = SwitchVLAModel(config)
+    inputs, targets = inputs_for(config, encoder)
+    targets.object_xy = torch.randn(B, 4)
+    losses = model(inputs, targets, generator=torch.Generator().manual_seed(0))
+    expected = (
+        losses["action"]
+        + 1e-2 * losses["contact"]
+        + 1e-4 * losses["behavior"]
+        + 0.5 * losses["object_position"]
+    )
+    torch.testing.assert_close(losses["total"], expected)
+    model.zero_grad()
+    losses["object_position"].backward()
+    vision = [p.grad for p in model.vision_tower.parameters() if p.requires_grad]
+    assert any(g is not None and g.abs().sum() > 0 for g in vision)
+    prediction = model.sample(inputs, generator=torch.Generator().manual_seed(0))
+    assert prediction.behavior_probabilities.shape == (B, 3)
+    assert prediction.contact_probability.shape == (B,)
+    targets.object_xy = None
+    with pytest.raises(ValueError, match="object_xy"):
+        model(inputs, targets)
+    with pytest.raises(ValueError, match=r"object_names.*object-position loss"):
+        tiny_config.with_overrides(object_position_loss_weight=0.5)
+
+
 @pytest.mark.parametrize(
     ("flags", "heads"),
     [

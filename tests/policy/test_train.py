@@ -158,6 +158,19 @@ def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path):
         main(command(dataset_dir, tmp_path / "none", 2, f"train.init_from={tmp_path / 'x'}"))
 
 
+def test_object_position_loss_trains_and_is_evaluated(dataset_dir, tmp_path):
+    run = tmp_path / "aux"
+    main(command(dataset_dir, run, 2, "+policy.loss_weights.object_position=0.1"))
+    checkpoint = read_checkpoint(run)
+    assert checkpoint.model_config.object_position_loss_weight == 0.1
+    assert checkpoint.model_config.object_names == ["lemon", "plate"]
+    assert checkpoint.stats["object_xy"].mean.shape == (4,)
+    with open(run / "metrics.csv") as handle:
+        row = list(csv.DictReader(handle))[-1]
+    assert 0.0 < float(row["eval_object_xy_mse"]) < 100.0
+    assert float(row["train_object_position"]) > 0.0
+
+
 @pytest.mark.parametrize("policy", ["vla_base", "vla_base_contact"])
 def test_table5_variants_train(dataset_dir, tmp_path, policy):
     main(command(dataset_dir, tmp_path / policy, 2, f"policy={policy}"))
