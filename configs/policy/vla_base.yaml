@@ -17,7 +17,9 @@ p_cur: 1.0
 # Episode frames after the robot is back within this of its start pose are not sampled
 # (null: all frames): at home, 'done, stay' and 'start, go' differ only by a few pixels.
 rest_tolerance: 0.05
-loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4}
+# object_position > 0: the auxiliary loss of a head that predicts each object's table xy from
+# the condition tokens (training only; configuration_switchvla.py).
+loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4, object_position: 0.0}
 # Run-time settings (switchvla/policy/inference.py InferenceSettings), stored in checkpoints.
 inference:
   ensemble_horizon: 30       # first 30 actions of each chunk are ensembled (paper)

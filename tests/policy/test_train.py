@@ -160,7 +160,7 @@ def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path):
 
 def test_object_position_loss_trains_and_is_evaluated(dataset_dir, tmp_path):
     run = tmp_path / "aux"
-    main(command(dataset_dir, run, 2, "+policy.loss_weights.object_position=0.1"))
+    main(command(dataset_dir, run, 2, "policy.loss_weights.object_position=0.1"))
     checkpoint = read_checkpoint(run)
     assert checkpoint.model_config.object_position_loss_weight == 0.1
     assert checkpoint.model_config.object_names == ["lemon", "plate"]
