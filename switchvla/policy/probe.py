@@ -8,6 +8,11 @@ imprecision (a large own-instruction error) or as blurred tasks (the other instr
 prediction close to the demonstration), without running the simulator. `follow_x` /
 `follow_y` say how far the predicted TCP moves with the demonstrated one across the episodes
 (the object's placement): 1 follows the object, 0 goes to one place wherever it lies.
+
+Close to contact the recorded arm is already where the object is, so a policy that reads only
+its joints and carries on scores well there. Where the policy aims from the images alone
+shows at frames early in the approach, and the chunk's last action:
+`--before 55 40 --ahead 49`.
 """
 
 from __future__ import annotations
