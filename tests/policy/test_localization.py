@@ -22,5 +22,5 @@ def test_each_encoder_regresses_the_placements(dataset_dir, tmp_path, encoder):
 def test_bad_arguments_are_refused(dataset_dir, tmp_path):
     with pytest.raises(SystemExit):
         main(["--dataset", str(dataset_dir), "--steps", "0"])
-    with pytest.raises(SystemExit, match="no such|not a|error"):
+    with pytest.raises(SystemExit, match=r"^error: .*none"):
         main(["--dataset", str(tmp_path / "none"), "--cache-dir", str(tmp_path / "c")])
