@@ -38,6 +38,9 @@ class SwitchVLAConfig:
     observation: str = "rgb"  # rgb: camera images; state: privileged object poses
     cameras: list[str] = field(default_factory=lambda: list(CAMERAS))
     image_size: int = 64
+    #: Spatial-softmax keypoint maps per camera (`keypoints.KeypointEncoder`), added as one
+    #: token per camera beside the DaViT tokens; 0: none (the Florence-2 image pathway only).
+    keypoint_channels: int = 0
     #: `transformers.Florence2VisionConfig` keyword arguments (projection_dim = d_model).
     vision: dict[str, Any] = field(default_factory=dict)
     #: `transformers.BartConfig` keyword arguments (the Florence-2 language model).
@@ -89,9 +92,13 @@ class SwitchVLAConfig:
         return size * size + 1
 
     @property
+    def keypoints(self) -> bool:
+        return self.observation == "rgb" and self.keypoint_channels > 0
+
+    @property
     def observation_tokens(self) -> int:
         if self.observation == "rgb":
-            return len(self.cameras) * self.image_tokens_per_camera
+            return len(self.cameras) * (self.image_tokens_per_camera + int(self.keypoints))
         return len(self.object_names)
 
     @property
@@ -152,6 +159,8 @@ class SwitchVLAConfig:
                 raise bad("vision.projection_dim", "must equal text.d_model")
         elif not self.object_names:
             raise bad("object_names", "the state observation needs the objects' names")
+        if self.keypoint_channels < 0:
+            raise bad("keypoint_channels", f"{self.keypoint_channels}; must be 0 (off) or more")
         if self.object_position_loss_weight < 0:
             raise bad("object_position_loss_weight", f"{self.object_position_loss_weight} < 0")
         if self.object_position_loss_weight > 0 and not self.object_names:

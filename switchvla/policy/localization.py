@@ -8,9 +8,8 @@ held-out error in centimetres, against predicting the mean placement. Encoders:
 
     davit           the policy's own DaViT tower and Florence-2 projector (the `--preset`
                     model's sizes), its tokens flattened into a 2-layer head
-    spatial_softmax a 3-layer CNN at 1/2 resolution whose feature maps become expected (x, y)
-                    keypoints (Levine et al. 2016), the usual image pathway of visuomotor
-                    policies, into the same head
+    spatial_softmax `keypoints.KeypointEncoder`: a 3-layer CNN whose 32 feature maps become
+                    expected (x, y) keypoints, into the same head
 
 Samples are the first `--frames-per-episode` frames of every episode (held-out episodes by the
 trainer's split); images are the training frame cache's (the same pixels the policy sees).
@@ -36,6 +35,7 @@ from switchvla.data.union import DatasetUnion
 from switchvla.policy.configuration_switchvla import IMAGE_MEAN, IMAGE_STD, make_config
 from switchvla.policy.data import split_episodes
 from switchvla.policy.frame_cache import open_frame_caches
+from switchvla.policy.keypoints import KeypointEncoder
 from switchvla.policy.modeling_switchvla import POSE_DIM, two_layer_mlp
 
 ENCODERS = ("davit", "spatial_softmax")
@@ -88,17 +88,6 @@ class Placements:
         return torch.from_numpy(images), torch.from_numpy(self.targets[frames])
 
 
-class SpatialSoftmax(nn.Module):
-    """(B, C, H, W) feature maps -> (B, 2C) expected (x, y) of each channel's softmax."""
-
-    def forward(self, maps: torch.Tensor) -> torch.Tensor:
-        b, c, h, w = maps.shape
-        weights = maps.flatten(2).softmax(-1).view(b, c, h, w)
-        ys = torch.linspace(-1, 1, h, device=maps.device)
-        xs = torch.linspace(-1, 1, w, device=maps.device)
-        return torch.cat([(weights.sum(2) * xs).sum(-1), (weights.sum(3) * ys).sum(-1)], dim=1)
-
-
 class PlacementRegressor(nn.Module):
     """Images of every camera -> normalised xy of every object."""
 
@@ -117,16 +106,7 @@ class PlacementRegressor(nn.Module):
             self.tower, self.projector = parts.vision_tower, parts.projector
             features = config.image_tokens_per_camera * config.d_model
         else:
-            self.tower = nn.Sequential(
-                nn.Conv2d(3, 32, 5, stride=2, padding=2),
-                nn.GroupNorm(4, 32),
-                nn.SiLU(),
-                nn.Conv2d(32, 32, 3, padding=1),
-                nn.GroupNorm(4, 32),
-                nn.SiLU(),
-                nn.Conv2d(32, 32, 3, padding=1),
-                SpatialSoftmax(),
-            )
+            self.tower = KeypointEncoder(32)
             features = 64
         self.head = two_layer_mlp(cameras * features, 256, outputs)
 

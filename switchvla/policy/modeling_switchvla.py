@@ -1,7 +1,7 @@
 """SwitchVLA: a Vision-Language-Contact encoder and a conditional execution expert.
 
     VLC encoder (BART encoder of Florence-2) over
-        [DaViT tokens per camera | l_pre (20) | l_cur (20) | c_pre (1)]
+        [DaViT tokens (+ a keypoint token) per camera | l_pre (20) | l_cur (20) | c_pre (1)]
     execution expert (BART decoder of Florence-2) over
         [5 condition tokens | 1 proprio token | K noisy action tokens], cross-attending to it
     heads (2-layer SiLU MLPs)
@@ -44,6 +44,7 @@ from switchvla.policy.flow_matching import (
     sample_time,
     sinusoidal_embedding,
 )
+from switchvla.policy.keypoints import KeypointEncoder
 from switchvla.policy.language import InstructionTokens
 
 N_BEHAVIORS = 3
@@ -127,6 +128,9 @@ class SwitchVLAModel(nn.Module):
         if config.observation == "state":
             self.object_embed = nn.Linear(POSE_DIM, d)
             self.object_index = nn.Embedding(len(config.object_names), d)
+        if config.keypoints:
+            self.keypoint_encoder = KeypointEncoder(config.keypoint_channels)
+            self.keypoint_proj = nn.Linear(2 * config.keypoint_channels, d)
         if config.language == "minilm":
             self.instruction_proj = nn.Linear(MINILM_DIM, d)
             # The BART token table is unused: freeze it so DDP sees no unused trainable weight.
@@ -186,6 +190,9 @@ class SwitchVLAModel(nn.Module):
         pixels = (pixels.float() / 255.0 - self.image_mean) / self.image_std
         grid = self.vision_tower(pixels).last_hidden_state
         tokens = self.projector(grid)  # (B * cameras, cells + 1, d)
+        if config.keypoints:  # + one token of where each keypoint map peaks
+            keypoints = self.keypoint_proj(self.keypoint_encoder(pixels)).unsqueeze(1)
+            tokens = torch.cat([tokens, keypoints.to(tokens.dtype)], dim=1)
         return tokens.reshape(batch, cameras * tokens.shape[1], tokens.shape[2])
 
     def embed_instruction(self, tokens: InstructionTokens) -> torch.Tensor:

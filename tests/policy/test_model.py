@@ -52,6 +52,31 @@ def test_forward_backward_gives_finite_losses_and_gradients(tiny_config, encoder
     assert all(torch.isfinite(p.grad).all() for _, p in trainable)
 
 
+def test_keypoint_tokens_join_each_cameras_tokens_and_learn(tiny_config, encoder):
+    config = tiny_config.with_overrides(keypoint_channels=4)
+    assert config.observation_tokens == tiny_config.observation_tokens + len(config.cameras)
+    torch.manual_seed(0)
+    model = SwitchVLAModel(config)
+    inputs, targets = inputs_for(config, encoder)
+    assert model.observation_tokens(inputs).shape[1] == config.observation_tokens
+    losses = model(inputs, targets, generator=torch.Generator().manual_seed(0))
+    losses["total"].backward()
+    grads = [p.grad for p in model.keypoint_encoder.parameters()]
+    assert all(g is not None and torch.isfinite(g).all() for g in grads)
+    assert any(g.abs().sum() > 0 for g in grads)
+    with pytest.raises(ValueError, match="keypoint_channels"):
+        tiny_config.with_overrides(keypoint_channels=-1)
+
+
+def test_spatial_softmax_finds_a_bright_spot():
+    from switchvla.policy.keypoints import SpatialSoftmax
+
+    maps = torch.zeros(1, 1, 9, 9)
+    maps[0, 0, 2, 6] = 50.0  # row 2 (y), column 6 (x)
+    x, y = SpatialSoftmax()(maps)[0]
+    assert x == pytest.approx(0.5, abs=1e-3) and y == pytest.approx(-0.5, abs=1e-3)
+
+
 def test_object_position_loss_trains_the_images_to_say_where_objects_are(tiny_config, encoder):
     """The auxiliary head adds its weighted MSE to the total, its gradient reaches the vision
     tower, and inference outputs keep their layout (contact and behavior unchanged)."""
