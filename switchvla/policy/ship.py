@@ -263,6 +263,17 @@ def model_card(run: Path, dest_name: str) -> str:
     )
     hours = metrics.get("elapsed_s", 0.0) / 3600.0
     tasks = ", ".join(f"`{name}`" for name in checkpoint.tasks.names)
+    extras = "".join(
+        text
+        for text, used in (
+            (f"; {model.keypoint_channels} spatial-softmax keypoints a camera", model.keypoints),
+            (
+                f"; object-position loss {model.object_position_loss_weight}",
+                model.object_position_loss_weight > 0,
+            ),
+        )
+        if used
+    )
     inference = ", ".join(f"{k} {v}" for k, v in checkpoint.inference.items())
     dataset_argument = datasets[0] if len(datasets) == 1 else f"[{','.join(datasets)}]"
     command = (
@@ -296,8 +307,8 @@ def model_card(run: Path, dest_name: str) -> str:
 |---|---|
 | scene / tasks | {checkpoint.scene}: {tasks} |
 | model | preset `{model.preset}`, {params:,} parameters, observation `{model.observation}` \
-({", ".join(model.cameras)} at {model.image_size}x{model.image_size}), K = {model.chunk_size}, \
-language `{model.language}` |
+({", ".join(model.cameras)} at {model.image_size}x{model.image_size}{extras}), \
+K = {model.chunk_size}, language `{model.language}` |
 | wrist cameras | {mount_summary(checkpoint.wrist_camera)} |
 | top camera | {top_camera_summary(checkpoint.top_cameras, checkpoint.scenes)} |
 | data | {data} |

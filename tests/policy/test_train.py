@@ -169,6 +169,9 @@ def test_object_position_loss_trains_and_is_evaluated(dataset_dir, tmp_path):
         row = list(csv.DictReader(handle))[-1]
     assert 0.0 < float(row["eval_object_xy_mse"]) < 100.0
     assert float(row["train_object_position"]) > 0.0
+    from switchvla.policy.ship import model_card
+
+    assert "; object-position loss 0.1)" in model_card(run, "aux")
 
 
 @pytest.mark.parametrize("policy", ["vla_base", "vla_base_contact"])
