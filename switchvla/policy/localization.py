@@ -56,7 +56,14 @@ class LocalizationSettings:
 class Placements:
     """Start-of-episode frames and every object's xy there, split by episode."""
 
-    def __init__(self, dataset: str, cameras: list[str], size: int, cache_dir: Path, s):
+    def __init__(
+        self,
+        dataset: str,
+        cameras: list[str],
+        size: int,
+        cache_dir: Path,
+        s: LocalizationSettings,
+    ) -> None:
         union = DatasetUnion.open(dataset)
         if union.arrays.object_poses is None:
             raise ValueError(f"dataset {dataset} records no object poses")
