@@ -246,10 +246,13 @@ class SwitchVLAModel(nn.Module):
         actions = self.action_embed(noisy)
         return self.action_time_mlp(torch.cat([actions, time_features.to(actions.dtype)], -1))
 
-    def condition_outputs(self, prefix_hidden: torch.Tensor) -> torch.Tensor | None:
-        """The condition heads' outputs side by side: [contact, behavior (3), object xy]."""
+    def condition_outputs(
+        self, prefix_hidden: torch.Tensor, *, with_positions: bool = True
+    ) -> torch.Tensor | None:
+        """The condition heads' outputs side by side: [contact, behavior (3), object xy]
+        (the training-only object xy left out where `with_positions` is False)."""
         prefix = prefix_hidden[:, : self.config.compressed_condition_tokens].flatten(1)
-        heads = (self.condition_head, self.object_head)
+        heads = (self.condition_head, self.object_head if with_positions else None)
         outputs = [head(prefix) for head in heads if head is not None]
         return torch.cat(outputs, dim=-1) if outputs else None
 
@@ -378,7 +381,8 @@ class SwitchVLAModel(nn.Module):
         return encoded, expert
 
     def _conditions(self, expert: CachedExpert) -> tuple[torch.Tensor | None, torch.Tensor | None]:
-        contact, behavior, _ = self.split_heads(self.condition_outputs(expert.prefix_hidden))
+        outputs = self.condition_outputs(expert.prefix_hidden, with_positions=False)
+        contact, behavior, _ = self.split_heads(outputs)
         return (
             None if contact is None else torch.sigmoid(contact),
             None if behavior is None else behavior.softmax(-1),
