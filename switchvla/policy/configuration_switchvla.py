@@ -39,7 +39,8 @@ class SwitchVLAConfig:
     cameras: list[str] = field(default_factory=lambda: list(CAMERAS))
     image_size: int = 64
     #: Spatial-softmax keypoint maps per camera (`keypoints.KeypointEncoder`), added as one
-    #: token per camera beside the DaViT tokens; 0: none (the Florence-2 image pathway only).
+    #: token per camera beside the DaViT tokens and, all cameras' together, to the expert's
+    #: proprio token; 0: none (the Florence-2 image pathway only).
     keypoint_channels: int = 0
     #: `transformers.Florence2VisionConfig` keyword arguments (projection_dim = d_model).
     vision: dict[str, Any] = field(default_factory=dict)
@@ -60,9 +61,10 @@ class SwitchVLAConfig:
     action_loss_weight: float = 1.0
     contact_loss_weight: float = 1e-2
     behavior_loss_weight: float = 1e-4
-    #: Auxiliary (training only, 0: off): a head on the condition tokens predicts every
-    #: object's table xy at the current frame, so that the images have to be read for where
-    #: the objects are, not only the joints for where the arm is heading.
+    #: Auxiliary (training only, 0: off): a head predicts every object's table xy at the
+    #: current frame, so that the images have to be read for where the objects are, not only
+    #: the joints for where the arm is heading. It reads the keypoints and the joints where
+    #: the model has keypoints (it supervises them directly), else the condition tokens.
     object_position_loss_weight: float = 0.0
     num_inference_steps: int = 10
     #: t ~ Beta(alpha, 1) * (1 - t_min) + t_min, as openpi samples the flow-matching time.
@@ -94,6 +96,11 @@ class SwitchVLAConfig:
     @property
     def keypoints(self) -> bool:
         return self.observation == "rgb" and self.keypoint_channels > 0
+
+    @property
+    def keypoint_features(self) -> int:
+        """All cameras' keypoint coordinates together (0 without keypoints)."""
+        return len(self.cameras) * 2 * self.keypoint_channels if self.keypoints else 0
 
     @property
     def observation_tokens(self) -> int:

@@ -5,7 +5,8 @@ pixels. A CNN whose feature maps become expected image coordinates (Levine et al
 image pathway of most visuomotor policies) reads placement from 64x64 frames to a few
 millimetres (`switchvla.policy.localization`); the `cpu` preset's DaViT tower, whose 4x4 grid
 keeps position only in its channels, did not learn to. `KeypointEncoder` is that CNN; the
-model adds its keypoints as one token per camera (`SwitchVLAConfig.keypoint_channels`).
+model adds its keypoints as one token per camera to the encoder and, all cameras' together, to
+the expert's proprio token (`SwitchVLAConfig.keypoint_channels`).
 """
 
 from __future__ import annotations

@@ -3,11 +3,13 @@
     VLC encoder (BART encoder of Florence-2) over
         [DaViT tokens (+ a keypoint token) per camera | l_pre (20) | l_cur (20) | c_pre (1)]
     execution expert (BART decoder of Florence-2) over
-        [5 condition tokens | 1 proprio token | K noisy action tokens], cross-attending to it
+        [5 condition tokens | 1 proprio token (+ keypoints) | K noisy action tokens],
+        cross-attending to it
     heads (2-layer SiLU MLPs)
         condition tokens -> contact logit (BCE) and behavior logits (3-way CE)
-                            (+ each object's table xy (MSE), an optional auxiliary loss)
         action tokens    -> flow-matching velocity (MSE)
+        an optional auxiliary head -> each object's table xy (MSE), from the keypoints and
+                            the joints where the model has keypoints, else the condition tokens
 
 Choices the paper leaves open, and why:
 - The 5 condition tokens are compressed (a linear map over the token axis, 41 -> 5) from the
@@ -20,6 +22,10 @@ Choices the paper leaves open, and why:
   same numbers come out of every Euler step.
 - Noisy actions and the flow time are fused per token by a 2-layer MLP on
   [W a, sinusoid(t)] (pi0's action-time MLP).
+- Keypoints (where in each image a learned feature peaks) also join the proprio token, beside
+  the joints: the expert reads the objects' placement where it reads the arm's, not through the
+  encoder, whose attention did not carry it to the condition tokens (measured: the object head
+  on the condition tokens learned only what the joints predict).
 """
 
 from __future__ import annotations
@@ -104,6 +110,7 @@ class Encoded:
     hidden: torch.Tensor  # (B, L, d) encoder output
     mask: torch.Tensor  # (B, L) bool
     condition: torch.Tensor  # (B, 5, d) compressed condition tokens
+    keypoints: torch.Tensor | None = None  # (B, cameras * 2 * keypoint_channels) in [-1, 1]
 
     @property
     def cross_mask(self) -> torch.Tensor:
@@ -131,6 +138,7 @@ class SwitchVLAModel(nn.Module):
         if config.keypoints:
             self.keypoint_encoder = KeypointEncoder(config.keypoint_channels)
             self.keypoint_proj = nn.Linear(2 * config.keypoint_channels, d)
+            self.keypoint_state_proj = nn.Linear(config.keypoint_features, d)
         if config.language == "minilm":
             self.instruction_proj = nn.Linear(MINILM_DIM, d)
             # The BART token table is unused: freeze it so DDP sees no unused trainable weight.
@@ -151,10 +159,13 @@ class SwitchVLAModel(nn.Module):
             if self.n_condition_outputs
             else None
         )
+        object_inputs = (
+            config.keypoint_features + config.state_dim
+            if config.keypoints
+            else config.compressed_condition_tokens * d
+        )
         self.object_head = (
-            two_layer_mlp(
-                config.compressed_condition_tokens * d, hidden, 2 * len(config.object_names)
-            )
+            two_layer_mlp(object_inputs, hidden, 2 * len(config.object_names))
             if config.object_position_loss_weight > 0
             else None
         )
@@ -170,13 +181,15 @@ class SwitchVLAModel(nn.Module):
         self.register_buffer("decoder_mask", mask.view(1, 1, *mask.shape), persistent=False)
 
     # --- the VLC encoder ----------------------------------------------------------------------
-    def observation_tokens(self, inputs: ModelInputs) -> torch.Tensor:
+    def observation_tokens(self, inputs: ModelInputs) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """(B, observation_tokens, d) encoder tokens, and the keypoints (B, keypoint_features)
+        where the model has them."""
         config = self.config
         if config.observation == "state":
             if inputs.object_poses is None:
                 raise ValueError("the state observation needs inputs.object_poses")
             poses = inputs.object_poses.view(len(inputs.state), -1, POSE_DIM)
-            return self.object_embed(poses) + self.object_index.weight[None]
+            return self.object_embed(poses) + self.object_index.weight[None], None
         if inputs.images is None:
             raise ValueError("the rgb observation needs inputs.images")
         images = inputs.images
@@ -190,10 +203,13 @@ class SwitchVLAModel(nn.Module):
         pixels = (pixels.float() / 255.0 - self.image_mean) / self.image_std
         grid = self.vision_tower(pixels).last_hidden_state
         tokens = self.projector(grid)  # (B * cameras, cells + 1, d)
+        keypoints = None
         if config.keypoints:  # + one token of where each keypoint map peaks
-            keypoints = self.keypoint_proj(self.keypoint_encoder(pixels)).unsqueeze(1)
-            tokens = torch.cat([tokens, keypoints.to(tokens.dtype)], dim=1)
-        return tokens.reshape(batch, cameras * tokens.shape[1], tokens.shape[2])
+            keypoints = self.keypoint_encoder(pixels)  # (B * cameras, 2 * channels)
+            token = self.keypoint_proj(keypoints).unsqueeze(1)
+            tokens = torch.cat([tokens, token.to(tokens.dtype)], dim=1)
+            keypoints = keypoints.reshape(batch, -1)
+        return tokens.reshape(batch, cameras * tokens.shape[1], tokens.shape[2]), keypoints
 
     def embed_instruction(self, tokens: InstructionTokens) -> torch.Tensor:
         if self.config.language == "minilm":
@@ -206,7 +222,7 @@ class SwitchVLAModel(nn.Module):
 
     def encode(self, inputs: ModelInputs) -> Encoded:
         config = self.config
-        observation = self.observation_tokens(inputs)
+        observation, keypoints = self.observation_tokens(inputs)
         batch, device = observation.shape[0], observation.device
         parts = [observation]
         masks = [torch.ones(batch, observation.shape[1], dtype=torch.bool, device=device)]
@@ -231,13 +247,15 @@ class SwitchVLAModel(nn.Module):
         start = observation.shape[1]
         condition = hidden[:, start:] * mask[:, start:, None].to(hidden.dtype)
         condition = self.condition_compress(condition.transpose(1, 2)).transpose(1, 2)
-        return Encoded(hidden, mask, condition)
+        return Encoded(hidden, mask, condition, keypoints)
 
     # --- the conditional execution expert -----------------------------------------------------
     def prefix_embeddings(self, encoded: Encoded, state: torch.Tensor) -> torch.Tensor:
-        """(B, 6, d): the 5 condition tokens and the proprio token."""
-        proprio = self.state_embed(state.to(encoded.hidden.dtype)).unsqueeze(1)
-        return torch.cat([encoded.condition, proprio.to(encoded.condition.dtype)], dim=1)
+        """(B, 6, d): the 5 condition tokens and the proprio token (joints + keypoints)."""
+        proprio = self.state_embed(state.to(encoded.hidden.dtype))
+        if encoded.keypoints is not None:
+            proprio = proprio + self.keypoint_state_proj(encoded.keypoints.to(proprio.dtype))
+        return torch.cat([encoded.condition, proprio.unsqueeze(1).to(encoded.condition.dtype)], 1)
 
     def action_embeddings(self, noisy: torch.Tensor, time: torch.Tensor) -> torch.Tensor:
         """(B, K, d): each noisy action fused with the flow time (pi0's action-time MLP)."""
@@ -246,20 +264,33 @@ class SwitchVLAModel(nn.Module):
         actions = self.action_embed(noisy)
         return self.action_time_mlp(torch.cat([actions, time_features.to(actions.dtype)], -1))
 
-    def condition_outputs(
-        self, prefix_hidden: torch.Tensor, *, with_positions: bool = True
+    def condition_outputs(self, prefix_hidden: torch.Tensor) -> torch.Tensor | None:
+        """The condition head's outputs side by side: [contact, behavior (3)]."""
+        if self.condition_head is None:
+            return None
+        return self.condition_head(
+            prefix_hidden[:, : self.config.compressed_condition_tokens].flatten(1)
+        )
+
+    def object_positions(
+        self, encoded: Encoded, state: torch.Tensor, prefix_hidden: torch.Tensor
     ) -> torch.Tensor | None:
-        """The condition heads' outputs side by side: [contact, behavior (3), object xy]
-        (the training-only object xy left out where `with_positions` is False)."""
-        prefix = prefix_hidden[:, : self.config.compressed_condition_tokens].flatten(1)
-        heads = (self.condition_head, self.object_head if with_positions else None)
-        outputs = [head(prefix) for head in heads if head is not None]
-        return torch.cat(outputs, dim=-1) if outputs else None
+        """(B, 2 * objects) the auxiliary head's object xy (training only), from the keypoints
+        and the joints (the wrist cameras' keypoints mean nothing without the arm's pose), or
+        from the condition tokens of a model without keypoints."""
+        if self.object_head is None:
+            return None
+        if encoded.keypoints is not None:
+            features = torch.cat([encoded.keypoints, state.to(encoded.keypoints.dtype)], -1)
+        else:
+            features = prefix_hidden[:, : self.config.compressed_condition_tokens].flatten(1)
+        return self.object_head(features).float()
 
     def decode(
         self, encoded: Encoded, state: torch.Tensor, noisy: torch.Tensor, time: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Velocity (B, K, A) of the noisy chunk at flow time t, and condition-head outputs."""
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Velocity (B, K, A) of the noisy chunk at flow time t, and the decoder's hidden
+        states (B, 6 + K, d)."""
         prefix = self.prefix_embeddings(encoded, state)
         actions = self.action_embeddings(noisy, time)
         sequence = torch.cat([prefix, actions.to(prefix.dtype)], dim=1)
@@ -270,21 +301,20 @@ class SwitchVLAModel(nn.Module):
             encoder_attention_mask=encoded.cross_mask,
         ).last_hidden_state
         velocity = self.action_head(hidden[:, prefix.shape[1] :])
-        return velocity, self.condition_outputs(hidden)
+        return velocity, hidden
 
     def split_heads(
         self, heads: torch.Tensor | None
-    ) -> tuple[torch.Tensor | None, torch.Tensor | None, torch.Tensor | None]:
-        """(contact logit (B,), behavior logits (B, 3), object xy (B, 2 * objects)) from
-        `condition_outputs`; None for a head the config does not have."""
+    ) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+        """(contact logit (B,), behavior logits (B, 3)) from `condition_outputs`; None for a
+        head the config does not have."""
         if heads is None:
-            return None, None, None
+            return None, None
         heads = heads.float()
         contact = heads[:, 0] if self.config.use_contact else None
         offset = int(self.config.use_contact)
         behavior = heads[:, offset : offset + N_BEHAVIORS] if self.config.use_behavior else None
-        positions = heads[:, self.n_condition_outputs :] if self.object_head is not None else None
-        return contact, behavior, positions
+        return contact, behavior
 
     # --- training -------------------------------------------------------------------------------
     def forward(
@@ -312,10 +342,11 @@ class SwitchVLAModel(nn.Module):
             )
         noisy, velocity_target = interpolate(actions, noise, time)
         encoded = self.encode(inputs)
-        velocity, heads = self.decode(encoded, inputs.state, noisy, time)
+        velocity, hidden = self.decode(encoded, inputs.state, noisy, time)
         losses = {"action": F.mse_loss(velocity.float(), velocity_target.float())}
         total = config.action_loss_weight * losses["action"]
-        contact, behavior, positions = self.split_heads(heads)
+        contact, behavior = self.split_heads(self.condition_outputs(hidden))
+        positions = self.object_positions(encoded, inputs.state, hidden)
         if positions is not None:
             if targets.object_xy is None:
                 raise ValueError("the object-position loss needs targets.object_xy")
@@ -381,8 +412,7 @@ class SwitchVLAModel(nn.Module):
         return encoded, expert
 
     def _conditions(self, expert: CachedExpert) -> tuple[torch.Tensor | None, torch.Tensor | None]:
-        outputs = self.condition_outputs(expert.prefix_hidden, with_positions=False)
-        contact, behavior, _ = self.split_heads(outputs)
+        contact, behavior = self.split_heads(self.condition_outputs(expert.prefix_hidden))
         return (
             None if contact is None else torch.sigmoid(contact),
             None if behavior is None else behavior.softmax(-1),

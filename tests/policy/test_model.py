@@ -58,12 +58,23 @@ def test_keypoint_tokens_join_each_cameras_tokens_and_learn(tiny_config, encoder
     torch.manual_seed(0)
     model = SwitchVLAModel(config)
     inputs, targets = inputs_for(config, encoder)
-    assert model.observation_tokens(inputs).shape[1] == config.observation_tokens
+    tokens, keypoints = model.observation_tokens(inputs)
+    assert tokens.shape[1] == config.observation_tokens
+    assert keypoints.shape == (B, config.keypoint_features) == (B, len(config.cameras) * 8)
     losses = model(inputs, targets, generator=torch.Generator().manual_seed(0))
     losses["total"].backward()
     grads = [p.grad for p in model.keypoint_encoder.parameters()]
     assert all(g is not None and torch.isfinite(g).all() for g in grads)
     assert any(g.abs().sum() > 0 for g in grads)
+    # the keypoints also reach the expert's proprio token directly, not only via the encoder
+    assert model.keypoint_state_proj.weight.grad.abs().sum() > 0
+    with torch.no_grad():
+        encoded = model.encode(inputs)
+        prefix = model.prefix_embeddings(encoded, inputs.state)
+        encoded.keypoints = encoded.keypoints + 0.5
+        moved = model.prefix_embeddings(encoded, inputs.state)
+    torch.testing.assert_close(moved[:, :-1], prefix[:, :-1])
+    assert not torch.allclose(moved[:, -1], prefix[:, -1])
     with pytest.raises(ValueError, match="keypoint_channels"):
         tiny_config.with_overrides(keypoint_channels=-1)
 
@@ -109,6 +120,26 @@ def test_object_position_loss_trains_the_images_to_say_where_objects_are(tiny_co
         tiny_config.with_overrides(object_position_loss_weight=0.5)
 
 
+def test_object_position_head_reads_the_keypoints_where_the_model_has_them(tiny_config, encoder):
+    """With keypoints the auxiliary head supervises the keypoint encoder directly (keypoints
+    and joints in), so its gradient does not have to pass the encoder and the expert."""
+    config = tiny_config.with_overrides(
+        object_names=["lemon", "plate"], object_position_loss_weight=0.5, keypoint_channels=4
+    )
+    torch.manual_seed(0)
+    model = SwitchVLAModel(config)
+    assert model.object_head[0].in_features == config.keypoint_features + config.state_dim
+    inputs, targets = inputs_for(config, encoder)
+    targets.object_xy = torch.randn(B, 4)
+    losses = model(inputs, targets, generator=torch.Generator().manual_seed(0))
+    model.zero_grad()
+    losses["object_position"].backward()
+    keypoint = [p.grad for p in model.keypoint_encoder.parameters()]
+    assert all(g is not None and g.abs().sum() > 0 for g in keypoint)
+    expert = [p.grad for p in model.language_model.decoder.parameters()]
+    assert all(g is None or g.abs().sum() == 0 for g in expert)
+
+
 @pytest.mark.parametrize(
     ("flags", "heads"),
     [
@@ -144,8 +175,9 @@ def test_condition_heads_do_not_see_the_noisy_actions(tiny_config, encoder):
     with torch.no_grad():
         encoded = model.encode(inputs)
         shape = (B, tiny_config.chunk_size, 16)
-        _, heads_a = model.decode(encoded, inputs.state, torch.randn(shape), torch.full((B,), 0.9))
-        _, heads_b = model.decode(encoded, inputs.state, torch.randn(shape), torch.full((B,), 0.1))
+        _, hidden_a = model.decode(encoded, inputs.state, torch.randn(shape), torch.full((B,), 0.9))
+        _, hidden_b = model.decode(encoded, inputs.state, torch.randn(shape), torch.full((B,), 0.1))
+        heads_a, heads_b = model.condition_outputs(hidden_a), model.condition_outputs(hidden_b)
     torch.testing.assert_close(heads_a, heads_b)
 
 
@@ -216,7 +248,8 @@ def test_cached_expert_matches_the_full_decoder_pass(tiny_config, encoder):
     noise = torch.randn(B, tiny_config.chunk_size, 16)
     with torch.no_grad():
         encoded = model.encode(inputs)
-        velocity, heads = model.decode(encoded, inputs.state, noise, torch.full((B,), 0.7))
+        velocity, hidden = model.decode(encoded, inputs.state, noise, torch.full((B,), 0.7))
+        heads = model.condition_outputs(hidden)
         expert = CachedExpert(
             model.language_model.decoder,
             model.prefix_embeddings(encoded, inputs.state),
