@@ -23,7 +23,8 @@ rest_tolerance: 0.05
 c_pre_window: 4
 c_pre_flip: 0.1
 # object_position > 0: the auxiliary loss of a head that predicts each object's table xy from
-# the condition tokens (training only; configuration_switchvla.py).
+# the keypoints and joints (with model_overrides.keypoint_channels > 0), else from the condition
+# tokens (training only; configuration_switchvla.py).
 loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4, object_position: 0.0}
 # Run-time settings (switchvla/policy/inference.py InferenceSettings), stored in checkpoints.
 inference:

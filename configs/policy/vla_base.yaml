@@ -18,7 +18,8 @@ p_cur: 1.0
 # (null: all frames): at home, 'done, stay' and 'start, go' differ only by a few pixels.
 rest_tolerance: 0.05
 # object_position > 0: the auxiliary loss of a head that predicts each object's table xy from
-# the condition tokens (training only; configuration_switchvla.py).
+# the keypoints and joints (with model_overrides.keypoint_channels > 0), else from the condition
+# tokens (training only; configuration_switchvla.py).
 loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4, object_position: 0.0}
 # Run-time settings (switchvla/policy/inference.py InferenceSettings), stored in checkpoints.
 inference:
