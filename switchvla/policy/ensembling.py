@@ -8,11 +8,18 @@ makes the executed motion smooth; m = 0 is a plain mean.
 A chunk predicted at step p covers steps p .. p + horizon - 1. If a step is covered by no chunk
 (predictions further apart than the horizon), the last chunk's final action is held rather
 than inventing motion.
+
+`latest` dimensions (the grippers, `inference.ensemble_gripper: false`) take the newest
+prediction instead of the blend: closing a gripper is a decision made on arrival, and
+blending chunks that planned it for different arrival times turns it into a ramp that starts
+with the earliest plan (measured on a coke-bottle pick: the fingers narrowed from 0.039 to
+0.018 m over 30 steps while the hand was still held above the bottle).
 """
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -28,10 +35,11 @@ def ensemble_weights(count: int, m: float) -> np.ndarray:
 class TemporalEnsembler:
     """Stores recent chunks by the step they were predicted at and blends them per step."""
 
-    def __init__(self, horizon: int = 30, m: float = 0.01) -> None:
+    def __init__(self, horizon: int = 30, m: float = 0.01, latest: Sequence[int] = ()) -> None:
         if horizon < 1:
             raise ValueError(f"ensemble horizon must be at least 1, got {horizon}")
         self.horizon, self.m = int(horizon), float(m)
+        self.latest = [int(i) for i in latest]
         self._chunks: deque[tuple[int, np.ndarray]] = deque()
         self._last: np.ndarray | None = None
 
@@ -65,4 +73,7 @@ class TemporalEnsembler:
         predictions = np.stack(
             [chunk[step - start] for start, chunk in self._chunks if step >= start]
         )
-        return ensemble_weights(len(predictions), self.m) @ predictions
+        action = ensemble_weights(len(predictions), self.m) @ predictions
+        if self.latest:
+            action[self.latest] = predictions[-1, self.latest]
+        return action

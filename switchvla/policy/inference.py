@@ -21,6 +21,7 @@ prediction. Each `step(observation, instruction)`:
    because the robot is still in the old task's state until the rollback ends.
 5. The returned action is the ensemble (weights exp(-m i), i = 0 oldest) of the first
    `ensemble_horizon` actions of the overlapping chunks: absolute joint targets, denormalised.
+   With `ensemble_gripper: false` the gripper commands are the newest chunk's instead.
 
 Without a behavior head the reported behavior is the one the conditions imply (forward when
 l_pre = l_cur, else rollback in contact and advance out of it).
@@ -29,6 +30,7 @@ l_pre = l_cur, else rollback in contact and advance out of it).
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -58,6 +60,7 @@ class InferenceSettings:
     contact_threshold: float = 0.5
     on_new_instruction: str = "drop"
     settle_on_advance: bool = True  # the paper: l_pre <- l_cur as soon as advance is predicted
+    ensemble_gripper: bool = True  # False: the grippers follow the newest chunk (ensembling.py)
     torch_threads: int = 0  # >0: torch.set_num_threads at construction (0: leave as is)
     seed: int = 0  # of the flow noise; reset() restarts it
 
@@ -112,10 +115,15 @@ class SwitchVLAPolicy:
         settings: InferenceSettings | None = None,
         *,
         home_poses: dict[str, list[float]] | None = None,
+        gripper_dims: Sequence[int] = (),
         device: torch.device | str = "cpu",
     ) -> None:
+        """`gripper_dims`: the action's gripper entries, which `ensemble_gripper: false`
+        takes from the newest chunk (required then)."""
         self.settings = settings or InferenceSettings()
         self.settings.validate()
+        if not self.settings.ensemble_gripper and not gripper_dims:
+            raise ValueError("inference.ensemble_gripper false needs the policy's gripper_dims")
         if self.settings.torch_threads > 0:
             torch.set_num_threads(self.settings.torch_threads)
         self.device = torch.device(device)
@@ -124,7 +132,11 @@ class SwitchVLAPolicy:
         self.stats, self.tasks = stats, tasks
         self.home_poses = home_poses or {}
         self.encoder = InstructionEncoder(self.config)
-        self.ensembler = TemporalEnsembler(self.settings.ensemble_horizon, self.settings.ensemble_m)
+        self.ensembler = TemporalEnsembler(
+            self.settings.ensemble_horizon,
+            self.settings.ensemble_m,
+            latest=() if self.settings.ensemble_gripper else gripper_dims,
+        )
         self.reset()
 
     # --- state ----------------------------------------------------------------------------------

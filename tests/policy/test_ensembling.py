@@ -43,3 +43,15 @@ def test_errors():
     ensembler.add(3, np.zeros((2, 1)))
     with pytest.raises(ValueError, match="after one for step 3"):
         ensembler.add(2, np.zeros((2, 1)))
+
+
+def test_latest_dimensions_follow_the_newest_chunk_and_the_rest_blend():
+    """A gripper that the newest chunk closes closes now, not by a ramp over the horizon."""
+    ensembler = TemporalEnsembler(horizon=4, m=0.0, latest=[1])
+    ensembler.add(0, np.array([[0.0, 0.04]] * 4))  # planned: joint 0, gripper open
+    ensembler.add(1, np.array([[2.0, 0.0]] * 4))  # re-planned on arrival: close
+    np.testing.assert_allclose(ensembler.action(1), [1.0, 0.0])
+    blended = TemporalEnsembler(horizon=4, m=0.0)
+    blended.add(0, np.array([[0.0, 0.04]] * 4))
+    blended.add(1, np.array([[2.0, 0.0]] * 4))
+    np.testing.assert_allclose(blended.action(1), [1.0, 0.02])

@@ -174,3 +174,9 @@ def test_settings_are_checked():
         InferenceSettings.from_dict({"replan_every": 31})
     with pytest.raises(ValueError, match="unknown inference settings"):
         InferenceSettings.from_dict({"horizon": 3})
+
+
+def test_unensembled_grippers_need_the_gripper_entries(make_policy, tiny_config):
+    with pytest.raises(ValueError, match="gripper_dims"):
+        make_policy(ensemble_gripper=False)
+    assert InferenceSettings.from_dict({"ensemble_gripper": False}).ensemble_gripper is False
