@@ -30,6 +30,7 @@ inference:
   num_steps: 10              # Euler steps of the flow
   settle_steps: 30           # l_pre <- l_cur once a chunk ran under the new instruction
   settle_on_advance: true    # ... and at once when advance is predicted (paper)
+  ensemble_gripper: true     # false: the grippers follow the newest chunk (ensembling.py)
   contact_threshold: 0.5
   on_new_instruction: drop   # drop | keep the chunks queued under the old instruction
   torch_threads: 1           # torch threads when the policy is built (0: leave); 1 measured best
