@@ -129,6 +129,11 @@ class SwitchVLAPolicy:
         self.device = torch.device(device)
         self.model = model.to(self.device).eval()
         self.config = model.config
+        outside = [d for d in gripper_dims if not 0 <= d < self.config.action_dim]
+        if outside:
+            raise ValueError(
+                f"gripper_dims {outside} outside the action's {self.config.action_dim} entries"
+            )
         self.stats, self.tasks = stats, tasks
         self.home_poses = home_poses or {}
         self.encoder = InstructionEncoder(self.config)

@@ -61,3 +61,14 @@ def test_the_shipped_checkpoint_starts_its_task_safely(scene):
     first_second = [BEHAVIORS[step.behavior] for step in trial.log[:15]]
     assert first_second.count("forward") >= 12, first_second
     assert after < before - 0.05, (before, after)  # moved at least 5 cm towards its object
+
+
+def test_the_grippers_can_follow_the_newest_chunk_of_a_shipped_checkpoint():
+    """`+policy.inference.ensemble_gripper=false` reaches the ensembler with the robot's
+    gripper entries (the arms' joints stay blended)."""
+    config = load_config(["scene=workstation1", "+policy.inference.ensemble_gripper=false"])
+    policy = load_policy(ROOT / "checkpoints" / "workstation1", config, device="cpu")
+    assert policy.ensembler.latest == [config.robot.gripper_index(i) for i in (0, 1)] == [14, 15]
+    assert (
+        load_policy(ROOT / "checkpoints" / "workstation1", load_config([])).ensembler.latest == []
+    )

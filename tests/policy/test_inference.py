@@ -180,3 +180,11 @@ def test_unensembled_grippers_need_the_gripper_entries(make_policy, tiny_config)
     with pytest.raises(ValueError, match="gripper_dims"):
         make_policy(ensemble_gripper=False)
     assert InferenceSettings.from_dict({"ensemble_gripper": False}).ensemble_gripper is False
+
+
+def test_gripper_entries_must_lie_in_the_action(make_policy, tiny_config):
+    from switchvla.policy.inference import SwitchVLAPolicy
+
+    base = make_policy()
+    with pytest.raises(ValueError, match=r"gripper_dims \[16\]"):
+        SwitchVLAPolicy(base.model, base.stats, base.tasks, base.settings, gripper_dims=[14, 16])
