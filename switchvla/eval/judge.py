@@ -173,6 +173,11 @@ class ScenarioJudge:
 
     def distance_to_target(self, obs: Observation) -> float:
         """Acting TCP to the current task's target (its handle for a door), in metres."""
+        return float(np.linalg.norm(self.offset_to_target(obs)))
+
+    def offset_to_target(self, obs: Observation) -> np.ndarray:
+        """(3,) acting TCP minus the current task's target (its handle for a door), in
+        metres: the side a grasp is off to, which the distance alone does not say."""
         task = self.current_task
         tcp = self.tcp_position(obs, task.arm)
         if task.kind == "slide_open":
@@ -184,8 +189,8 @@ class ScenarioJudge:
                 + offset * np.asarray(door.axis)
                 + [0.0, 0.0, self.scene.table.height]
             )
-            return float(np.linalg.norm(tcp - handle))
-        return float(np.linalg.norm(tcp - obs.object_poses[task.target][:3]))
+            return tcp - handle
+        return tcp - np.asarray(obs.object_poses[task.target][:3])
 
     def target_displacement(self, obs: Observation) -> float | None:
         """How far the current task's target has moved since the task began, in metres (None

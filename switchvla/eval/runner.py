@@ -29,6 +29,12 @@ class StepLog:
     # target has moved since the task began.
     target_distance_m: float | None = None
     target_displacement_m: float | None = None
+    # ... and on which side of the target the TCP is (x, y, z), how far the acting gripper was
+    # commanded to open and how far it is open (finger joint, m): a finger landing on an
+    # object, or a gripper closing before the hand arrived, reads off these.
+    target_offset_m: list[float] | None = None
+    gripper_command_m: float | None = None
+    gripper_opening_m: float | None = None
 
 
 @dataclass
@@ -83,6 +89,7 @@ def run_trial(
             trial.unsafe_commands_executed += 1
         trial.collisions += len(env.robot_contacts())
         report = env.last_filter_report
+        gripper = env.robot.gripper_index(env.robot.arm_index(judge.current_task.arm))
         entry = StepLog(
             step=judge.step,
             instruction=instruction,
@@ -93,6 +100,9 @@ def run_trial(
             policy_ms=float(out.timing_ms.get("step", 0.0)),
             target_distance_m=judge.distance_to_target(obs),
             target_displacement_m=judge.target_displacement(obs),
+            target_offset_m=[float(v) for v in judge.offset_to_target(obs)],
+            gripper_command_m=float(executed[gripper]),
+            gripper_opening_m=float(obs.joint_positions[gripper]),
         )
         trial.log.append(entry)
         if on_step is not None:

@@ -139,6 +139,7 @@ def test_the_judge_reads_target_distance_and_displacement_for_the_step_log():
     frames = lift_lemon(0)
     assert judge.target_displacement(frames[0]) is None  # nothing seen yet
     assert np.isclose(judge.distance_to_target(frames[0]), 0.10)
+    np.testing.assert_allclose(judge.offset_to_target(frames[0]), [0.0, 0.0, 0.10], atol=1e-9)
     judge.update(frames[0])
     assert np.isclose(judge.target_displacement(frames[-1]), 0.05)
     assert np.isclose(judge.distance_to_target(frames[-1]), 0.05)

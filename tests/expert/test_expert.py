@@ -25,6 +25,15 @@ def test_every_task_succeeds_without_a_switch(setup):
         trial = run_trial(env, policy, Scenario(task.id, (task.name,), ()), config, seed=3)
         assert trial.result.success, (task.name, trial.result.stages)
         assert trial.unsafe_commands_executed == 0 and trial.collisions == 0
+        if task.kind == "pick_place":  # the log says where and how the grasp closed
+            held = [
+                step
+                for step in trial.log
+                if step.gripper_command_m < 0.005 and step.gripper_opening_m > 0.005
+            ]
+            assert held, task.name  # commanded closed, fingers held apart by the object
+            offset = held[0].target_offset_m
+            assert len(offset) == 3 and (offset[0] ** 2 + offset[1] ** 2) ** 0.5 < 0.02, offset
 
 
 @pytest.mark.parametrize("phase", ["early", "mid", "late"])
