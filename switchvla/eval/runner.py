@@ -90,6 +90,7 @@ def run_trial(
         trial.collisions += len(env.robot_contacts())
         report = env.last_filter_report
         gripper = env.robot.gripper_index(env.robot.arm_index(judge.current_task.arm))
+        offset = judge.offset_to_target(obs)  # one kinematics pass for distance and offset
         entry = StepLog(
             step=judge.step,
             instruction=instruction,
@@ -98,9 +99,9 @@ def run_trial(
             filter_active=list(getattr(report, "active", []) or []),
             filter_moved=float(getattr(report, "moved", 0.0) or 0.0),
             policy_ms=float(out.timing_ms.get("step", 0.0)),
-            target_distance_m=judge.distance_to_target(obs),
+            target_distance_m=float(np.linalg.norm(offset)),
             target_displacement_m=judge.target_displacement(obs),
-            target_offset_m=[float(v) for v in judge.offset_to_target(obs)],
+            target_offset_m=[float(v) for v in offset],
             gripper_command_m=float(executed[gripper]),
             gripper_opening_m=float(obs.joint_positions[gripper]),
         )
