@@ -10,6 +10,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 import torch.nn.functional as F
+from torch import nn
+
+from switchvla.policy.configuration_switchvla import IMAGE_MEAN, IMAGE_STD
 
 
 def resize_frames(frames: np.ndarray, size: int) -> np.ndarray:
@@ -33,3 +36,19 @@ def resize_frames(frames: np.ndarray, size: int) -> np.ndarray:
 def frame_cache_bytes(frames: int, cameras: int, size: int) -> int:
     """Memory of a uint8 cache of `frames` x `cameras` images of size x size."""
     return frames * cameras * size * size * 3
+
+
+class PixelNormalizer(nn.Module):
+    """(B, cameras, H, W, 3) uint8 -> (B * cameras, 3, H, W) float, scaled to [0, 1] and
+    standardised with the ImageNet statistics the Florence-2 tower was trained with: the one
+    place the policy and the localization job turn frames into network input."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.tensor(IMAGE_MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        batch, cameras, height, width, _ = images.shape
+        pixels = images.reshape(batch * cameras, height, width, 3).permute(0, 3, 1, 2)
+        return (pixels.float() / 255.0 - self.mean) / self.std

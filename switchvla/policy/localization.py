@@ -32,9 +32,10 @@ from tqdm import tqdm
 
 from switchvla.data.errors import DatasetError
 from switchvla.data.union import DatasetUnion
-from switchvla.policy.configuration_switchvla import IMAGE_MEAN, IMAGE_STD, make_config
+from switchvla.policy.configuration_switchvla import make_config
 from switchvla.policy.data import split_episodes
 from switchvla.policy.frame_cache import open_frame_caches
+from switchvla.policy.images import PixelNormalizer
 from switchvla.policy.keypoints import KeypointEncoder
 from switchvla.policy.modeling_switchvla import POSE_DIM, two_layer_mlp
 
@@ -103,8 +104,7 @@ class PlacementRegressor(nn.Module):
         if encoder not in ENCODERS:
             raise ValueError(f"encoder {encoder!r}; valid: {list(ENCODERS)}")
         self.encoder = encoder
-        self.register_buffer("mean", torch.tensor(IMAGE_MEAN).view(1, 3, 1, 1), persistent=False)
-        self.register_buffer("std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
+        self.pixels = PixelNormalizer()
         config = make_config(preset)
         if encoder == "davit":
             from switchvla.policy.florence2 import build_parts
@@ -118,9 +118,8 @@ class PlacementRegressor(nn.Module):
         self.head = two_layer_mlp(cameras * features, 256, outputs)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
-        b, cameras, h, w, _ = images.shape
-        pixels = images.reshape(b * cameras, h, w, 3).permute(0, 3, 1, 2).float() / 255.0
-        pixels = (pixels - self.mean) / self.std
+        b = images.shape[0]
+        pixels = self.pixels(images)
         if self.encoder == "davit":
             features = self.projector(self.tower(pixels).last_hidden_state)
         else:

@@ -36,12 +36,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from switchvla.policy.configuration_switchvla import (
-    IMAGE_MEAN,
-    IMAGE_STD,
-    MINILM_DIM,
-    SwitchVLAConfig,
-)
+from switchvla.policy.configuration_switchvla import MINILM_DIM, SwitchVLAConfig
 from switchvla.policy.expert_cache import CachedExpert
 from switchvla.policy.florence2 import build_parts
 from switchvla.policy.flow_matching import (
@@ -50,6 +45,7 @@ from switchvla.policy.flow_matching import (
     sample_time,
     sinusoidal_embedding,
 )
+from switchvla.policy.images import PixelNormalizer
 from switchvla.policy.keypoints import KeypointEncoder
 from switchvla.policy.language import InstructionTokens
 
@@ -169,12 +165,7 @@ class SwitchVLAModel(nn.Module):
             if config.object_position_loss_weight > 0
             else None
         )
-        self.register_buffer(
-            "image_mean", torch.tensor(IMAGE_MEAN).view(1, 3, 1, 1), persistent=False
-        )
-        self.register_buffer(
-            "image_std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False
-        )
+        self.pixels = PixelNormalizer()
         prefix = config.compressed_condition_tokens + 1
         mask = torch.ones(config.decoder_length, config.decoder_length, dtype=torch.bool)
         mask[:prefix, prefix:] = False  # condition/proprio tokens never see the noisy actions
@@ -199,8 +190,7 @@ class SwitchVLAModel(nn.Module):
                 f"images {tuple(images.shape)}; expected (B, {len(config.cameras)}, "
                 f"{config.image_size}, {config.image_size}, 3)"
             )
-        pixels = images.reshape(batch * cameras, height, width, 3).permute(0, 3, 1, 2)
-        pixels = (pixels.float() / 255.0 - self.image_mean) / self.image_std
+        pixels = self.pixels(images)
         grid = self.vision_tower(pixels).last_hidden_state
         tokens = self.projector(grid)  # (B * cameras, cells + 1, d)
         keypoints = None
