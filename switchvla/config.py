@@ -57,6 +57,40 @@ def compose_config(overrides: list[str] | None = None) -> dict[str, Any]:
     return OmegaConf.to_container(cfg, resolve=True)
 
 
+def _flatten(tree: Any, prefix: str = "") -> dict[str, Any]:
+    """Nested dicts -> {dotted key: leaf}; lists and empty dicts are leaves."""
+    if not isinstance(tree, dict) or (not tree and prefix):
+        return {prefix: tree}
+    leaves: dict[str, Any] = {}
+    for key, value in tree.items():
+        leaves.update(_flatten(value, f"{prefix}.{key}" if prefix else str(key)))
+    return leaves
+
+
+def _override_value(value: Any) -> str:
+    """A leaf as hydra's override grammar reads it back."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, list | tuple):
+        return "[" + ",".join(_override_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ",".join(f"{k}:{_override_value(v)}" for k, v in value.items()) + "}"
+    return str(value)
+
+
+def overrides_between(base: dict[str, Any], config: dict[str, Any]) -> list[str]:
+    """The hydra overrides that turn the composed `base` into `config` (`+key=` for a key
+    `base` lacks), so that a saved run config can be replayed as a command line."""
+    before, after = _flatten(base), _flatten(config)
+    return [
+        f"{'' if key in before else '+'}{key}={_override_value(value)}"
+        for key, value in after.items()
+        if key not in before or before[key] != value
+    ]
+
+
 @dataclass(frozen=True)
 class SimConfig:
     control_hz: float

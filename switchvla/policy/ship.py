@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import shlex
 import shutil
 import sys
 from collections import Counter
@@ -147,8 +148,10 @@ def collect_command(scene: str, dataset: str, collection: Collection) -> str:
         flags += " --tasks " + " ".join(collection.tasks)
     if collection.seed_base:
         flags += f" --seed-base {collection.seed_base}"
-    flags += "".join(f" {item}" for item in mount_overrides(collection.wrist_camera))
-    flags += "".join(f" {item}" for item in top_camera_overrides(scene, collection.top_camera))
+    flags += "".join(f" {shlex.quote(item)}" for item in mount_overrides(collection.wrist_camera))
+    flags += "".join(
+        f" {shlex.quote(item)}" for item in top_camera_overrides(scene, collection.top_camera)
+    )
     return (
         f"python -m switchvla.collect --scene {scene} "
         f"--episodes-per-task {collection.episodes_per_task} --out {dataset} --workers 2{flags}"
@@ -225,6 +228,33 @@ def top_camera_summary(cameras: dict[str, dict], scenes: list[str]) -> str:
     return "; ".join(parts) + " (eval and run render these)"
 
 
+#: Keys the card's command sets itself (the data, the steps, where it starts) or that only say
+#: where the run was written.
+_COMMAND_KEYS = ("dataset", "train.steps", "train.run_dir", "train.init_from")
+
+
+def training_overrides(config: dict) -> list[str]:
+    """The overrides a run was trained with beyond its scene/policy/train choices: its saved
+    config against those groups' defaults (so the card's command reproduces e.g. `p_cur`)."""
+    from switchvla.config import compose_config, overrides_between
+    from switchvla.train import prepare_overrides
+
+    groups = [
+        f"scene={config['scene']['name']}",
+        f"policy={config['policy']['name']}",
+        f"train={config['train']['name']}",
+    ]
+    base = compose_config(prepare_overrides(groups))
+    return [
+        item
+        for item in overrides_between(base, config)
+        if not any(
+            item.lstrip("+").startswith(f"{key}=") or item.lstrip("+").startswith(f"{key}.")
+            for key in _COMMAND_KEYS
+        )
+    ]
+
+
 def initial_steps(path: str) -> str:
     """ " (its N steps)" for the checkpoint a run started from, where it is still readable."""
     try:
@@ -278,7 +308,12 @@ def model_card(run: Path, dest_name: str) -> str:
     dataset_argument = datasets[0] if len(datasets) == 1 else f"[{','.join(datasets)}]"
     command = (
         f"python -m switchvla.train scene={config.scene.name} policy={policy.name} "
-        f"dataset={dataset_argument} train={train.name} train.steps={checkpoint.step}"
+        f"{shlex.quote('dataset=' + dataset_argument)} train={train.name} "
+        f"train.steps={checkpoint.step}"
+    )
+    command += "".join(
+        f" {shlex.quote(item)}"
+        for item in training_overrides(OmegaConf.to_container(config, resolve=True))
     )
     init_from = train.get("init_from")
     start = ""

@@ -5,13 +5,16 @@ from __future__ import annotations
 import csv
 import itertools
 import os
+import shlex
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
+from switchvla.config import compose_config
 from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.policy.checkpoint import read_checkpoint
 from switchvla.train import TrainSettings, learning_rate, main, prepare_overrides
@@ -171,7 +174,15 @@ def test_object_position_loss_trains_and_is_evaluated(dataset_dir, tmp_path):
     assert float(row["train_object_position"]) > 0.0
     from switchvla.policy.ship import model_card
 
-    assert "; object-position loss 0.1)" in model_card(run, "aux")
+    card = model_card(run, "aux")
+    assert "; object-position loss 0.1)" in card
+    # The card's command replays the run's config: every override it was trained with.
+    (line,) = [ln.strip() for ln in card.splitlines() if "-m switchvla.train" in ln]
+    replayed = compose_config(prepare_overrides(shlex.split(line)[3:]))
+    saved = OmegaConf.to_container(OmegaConf.load(run / "config.yaml"), resolve=True)
+    assert "policy.loss_weights.object_position=0.1" in line and "train.eval_every=2" in line
+    replayed["train"]["run_dir"] = saved["train"]["run_dir"]
+    assert replayed == saved
 
 
 @pytest.mark.parametrize("policy", ["vla_base", "vla_base_contact"])
