@@ -123,8 +123,11 @@ class TrainSettings:
         return settings
 
 
-def model_config_from(policy: dict[str, Any], object_names: list[str]) -> SwitchVLAConfig:
-    """The policy group's preset + overrides + variant flags as one `SwitchVLAConfig`."""
+def model_config_from(
+    policy: dict[str, Any], object_names: list[str], gripper_dims: list[int] | None = None
+) -> SwitchVLAConfig:
+    """The policy group's preset + overrides + variant flags as one `SwitchVLAConfig`;
+    `gripper_dims` stay absolute with `relative_actions`."""
     weights = policy.get("loss_weights") or {}
     overrides = dict(policy.get("model_overrides") or {})
     overrides.update(
@@ -137,6 +140,8 @@ def model_config_from(policy: dict[str, Any], object_names: list[str]) -> Switch
         behavior_loss_weight=float(weights.get("behavior", 1e-4)),
         object_position_loss_weight=float(weights.get("object_position", 0.0)),
         pretrained_path=policy.get("pretrained_path"),
+        relative_actions=bool(policy.get("relative_actions", False)),
+        absolute_action_dims=list(gripper_dims or []),
     )
     if overrides["observation"] == "state" or overrides["object_position_loss_weight"] > 0:
         overrides["object_names"] = list(object_names)
@@ -341,7 +346,9 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
         raise SystemExit(
             f"error: scene={scene} but dataset {raw['dataset']} holds scenes {union.scenes}"
         )
-    config = model_config_from(policy_raw, object_names)
+    robot = RobotConfig.from_dict(raw["robot"])
+    grippers = [robot.gripper_index(i) for i in range(robot.n_arms)]
+    config = model_config_from(policy_raw, object_names, grippers)
     limits = path_limits(raw)
     if process.main:
         run_dir.mkdir(parents=True, exist_ok=True)

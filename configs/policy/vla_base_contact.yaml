@@ -7,6 +7,9 @@ model: cpu
 model_overrides: {}
 # rgb: camera images (DaViT tokens); state: privileged object poses (fast experiments).
 observation: rgb
+# true: arm joints of each chunk as offsets from the joints at its start, grippers absolute
+# (switchvla/policy/action_frame.py); false: absolute joint targets.
+relative_actions: false
 # A local Florence-2-base folder for from_pretrained (florence2_base); null: random weights.
 pretrained_path: null
 use_previous_instruction: true

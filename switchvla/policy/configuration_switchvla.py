@@ -52,6 +52,10 @@ class SwitchVLAConfig:
     chunk_size: int = 50
     action_dim: int = 16
     state_dim: int = 16
+    #: Arm joints of a chunk as offsets from the joints it was planned at, except the
+    #: `absolute_action_dims` (the grippers); `action_frame.py` says why.
+    relative_actions: bool = False
+    absolute_action_dims: list[int] = field(default_factory=list)
     #: The scene objects, in dataset order: the state observation's tokens, and the targets of
     #: the object-position loss.
     object_names: list[str] = field(default_factory=list)
@@ -192,6 +196,12 @@ class SwitchVLAConfig:
                 "text.max_position_embeddings",
                 f"{self.text['max_position_embeddings']} < {longest} tokens of this config",
             )
+        if self.relative_actions:
+            if self.state_dim != self.action_dim:
+                raise bad("relative_actions", "needs state_dim == action_dim (joint offsets)")
+            outside = [d for d in self.absolute_action_dims if not 0 <= d < self.action_dim]
+            if outside:
+                raise bad("absolute_action_dims", f"{outside} outside [0, {self.action_dim})")
         if self.use_behavior and not self.use_contact:
             # Rollback vs advance is decided by contact: a behavior head without it is ill-posed.
             raise bad("use_behavior", "needs use_contact (behavior depends on the contact)")

@@ -19,6 +19,7 @@ from control.home_poses import HomePoses
 from control.trajectory import PathLimits
 from switchvla.data.lerobot_reader import first_actions
 from switchvla.data.union import DatasetUnion
+from switchvla.policy.action_frame import relative_mask, to_relative
 from switchvla.policy.configuration_switchvla import SwitchVLAConfig
 from switchvla.policy.frame_cache import open_frame_caches
 from switchvla.policy.language import InstructionEncoder, InstructionTokens
@@ -27,9 +28,13 @@ from switchvla.policy.normalization import NormStats
 from switchvla.policy.sampling import (
     SwitchSampler,
     command_sequence,
+    forward_chunk,
     frames_before_rest,
     home_path_function,
 )
+
+#: Training frames whose forward chunks fit the relative action stats (50 x 16 values each).
+STATS_FRAMES = 4096
 
 
 @dataclass(frozen=True)
@@ -144,9 +149,18 @@ class TrainingData:
             for a, b in self.bounds
         ]
         train_frames = self.train_frames = self.frames_of(self.train_episodes)
+        self.relative = (
+            relative_mask(config.action_dim, config.absolute_action_dims)
+            if config.relative_actions
+            else None
+        )
         self.stats = {
             "state": NormStats.fit(self.arrays.state[train_frames]),
-            "action": NormStats.fit(self.arrays.action[train_frames]),
+            "action": NormStats.fit(
+                self.arrays.action[train_frames]
+                if self.relative is None
+                else self._relative_forward_chunks(train_frames, split_seed)
+            ),
         }
         needs = [
             what
@@ -202,6 +216,22 @@ class TrainingData:
         firsts = first_actions(self.reader.episodes, self.arrays.action)
         return HomePoses.from_episodes(firsts, limits)
 
+    def _relative_forward_chunks(self, frames: np.ndarray, seed: int) -> np.ndarray:
+        """(N * K, D) offsets of the forward chunks at up to `STATS_FRAMES` training frames:
+        what the relative action stats are fitted on."""
+        rng = np.random.default_rng(seed)
+        if len(frames) > STATS_FRAMES:
+            frames = np.sort(rng.choice(frames, size=STATS_FRAMES, replace=False))
+        episodes = self.arrays.episode_index[frames]
+        chunks = np.stack(
+            [
+                forward_chunk(self.commands[e], int(g - self.bounds[e][0]), self.config.chunk_size)
+                for g, e in zip(frames, episodes, strict=True)
+            ]
+        )
+        offsets = to_relative(chunks, self.arrays.state[frames], self.relative)
+        return offsets.reshape(-1, offsets.shape[-1])
+
     def object_xy(self, frames: np.ndarray) -> np.ndarray:
         """(N, 2 * objects): each object's x, y (the first two of its pose values)."""
         poses = self.arrays.object_poses[frames]
@@ -244,7 +274,9 @@ class TrainingData:
                     int(self.episode_task[e]),
                 )
             )
-        action_stats = self.stats["action"]
+        actions = np.stack([s.actions for s in samples])
+        if self.relative is not None:
+            actions = to_relative(actions, arrays.state[frames], self.relative)
         batch = Batch(
             state=self.stats["state"].normalize(arrays.state[frames]),
             l_pre=np.array([s.l_pre for s in samples], dtype=np.int64),
@@ -252,7 +284,7 @@ class TrainingData:
             c_pre=np.array([s.c_pre for s in samples], dtype=np.float32),
             behavior=np.array([s.behavior for s in samples], dtype=np.int64),
             contact=np.array([s.contact for s in samples], dtype=np.float32),
-            actions=action_stats.normalize(np.stack([s.actions for s in samples])),
+            actions=self.stats["action"].normalize(actions),
         )
         if self.frames is not None:
             order = np.argsort(frames)  # memmap reads in file order, then back to batch order

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from switchvla.policy.action_frame import relative_mask, to_absolute
 from switchvla.policy.data import TaskTable
 from switchvla.policy.ensembling import TemporalEnsembler
 from switchvla.policy.images import resize_frames
@@ -135,6 +136,11 @@ class SwitchVLAPolicy:
                 f"gripper_dims {outside} outside the action's {self.config.action_dim} entries"
             )
         self.stats, self.tasks = stats, tasks
+        self.relative = (
+            relative_mask(self.config.action_dim, self.config.absolute_action_dims)
+            if self.config.relative_actions
+            else None
+        )
         self.home_poses = home_poses or {}
         self.encoder = InstructionEncoder(self.config)
         self.ensembler = TemporalEnsembler(
@@ -278,6 +284,9 @@ class SwitchVLAPolicy:
             inputs, num_steps=self.settings.num_steps, generator=self.generator
         )
         actions = self.stats["action"].denormalize(prediction.actions[0].cpu().numpy())
+        if self.relative is not None:  # offsets from the joints the chunk was planned at
+            state = self.stats["state"].denormalize(inputs.state[0].cpu().numpy())
+            actions = to_absolute(actions, state, self.relative)
         contact = (
             None
             if prediction.contact_probability is None

@@ -188,3 +188,32 @@ def test_gripper_entries_must_lie_in_the_action(make_policy, tiny_config):
     base = make_policy()
     with pytest.raises(ValueError, match=r"gripper_dims \[16\]"):
         SwitchVLAPolicy(base.model, base.stats, base.tasks, base.settings, gripper_dims=[14, 16])
+
+
+def test_relative_chunks_come_back_as_absolute_targets(tiny_config):
+    """A relative model's chunk is offsets from the joints it was planned at: `predict` adds
+    the (denormalised) state back on the arm entries and leaves the grippers as predicted."""
+    config = tiny_config.with_overrides(relative_actions=True, absolute_action_dims=[14, 15])
+    model = SwitchVLAModel(config)
+    stats = {
+        "state": NormStats(np.full(16, 0.5), np.full(16, 2.0)),
+        "action": NormStats(np.zeros(16), np.full(16, 0.1)),
+    }
+    tasks = TaskTable([t[0] for t in TASKS], [t[1] for t in TASKS])
+    policy = SwitchVLAPolicy(model, stats, tasks, InferenceSettings(ensemble_horizon=8))
+    obs = observation()
+    obs.joint_positions[:] = np.linspace(-1.0, 1.0, 16)
+    policy.step(obs, A)
+    inputs = policy.observation_inputs(obs)
+    policy.generator.manual_seed(0)
+    chunk = policy.predict(inputs).actions
+    policy.generator.manual_seed(0)
+    raw = stats["action"].denormalize(
+        model.sample(inputs, num_steps=policy.settings.num_steps, generator=policy.generator)
+        .actions[0]
+        .detach()
+        .numpy()
+    )
+    assert chunk.shape == raw.shape == (config.chunk_size, 16)
+    np.testing.assert_allclose(chunk[:, :14], raw[:, :14] + obs.joint_positions[:14], atol=1e-5)
+    np.testing.assert_allclose(chunk[:, 14:], raw[:, 14:], atol=1e-6)

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from omegaconf import OmegaConf
@@ -311,3 +312,46 @@ def test_a_scene_the_data_does_not_hold_is_refused(dataset_dir, tmp_path):
     with pytest.raises(SystemExit, match=r"scene=workstation2 but dataset .* holds scenes"):
         main(argv)
     assert not (tmp_path / "run").exists()
+
+
+def test_relative_actions_train_on_offsets_from_the_state(dataset_dir, tmp_path):
+    """`policy.relative_actions=true`: the arm targets of every sample are the absolute chunk
+    less the state at its frame (the grippers stay absolute), with stats fitted on them; the
+    checkpoint says so, so that run time adds the state back."""
+    from switchvla.config import load_config
+    from switchvla.policy.configuration_switchvla import make_config
+    from switchvla.policy.data import TrainingData
+    from switchvla.train import path_limits
+
+    run = tmp_path / "relative"
+    main(command(dataset_dir, run, 2, "policy.relative_actions=true"))
+    model = read_checkpoint(run).model_config
+    assert model.relative_actions and model.absolute_action_dims == [14, 15]
+    limits = path_limits(compose_config(["scene=workstation1"]))
+    robot = load_config(["scene=workstation1"]).robot
+    grippers = [robot.gripper_index(i) for i in range(robot.n_arms)]
+
+    def data(relative: bool) -> TrainingData:
+        config = make_config(
+            "tiny", observation="state", object_names=["lemon", "plate"],
+            relative_actions=relative, absolute_action_dims=grippers,
+        )  # fmt: skip
+        return TrainingData(dataset_dir, config, limits, p_cur=0.5, cache_dir=tmp_path / "c")
+
+    absolute, relative = data(False), data(True)
+    frames = absolute.train_frames[::7]
+    a = absolute.batch_at(np.random.default_rng(3), frames)
+    r = relative.batch_at(np.random.default_rng(3), frames)
+    np.testing.assert_array_equal(a.behavior, r.behavior)
+    chunks = absolute.stats["action"].denormalize(a.actions)
+    offsets = relative.stats["action"].denormalize(r.actions)
+    state = absolute.arrays.state[frames][:, None, :]
+    np.testing.assert_allclose(offsets[..., :14], chunks[..., :14] - state[..., :14], atol=1e-5)
+    np.testing.assert_allclose(offsets[..., 14:], chunks[..., 14:], atol=1e-5)
+    # The stats are the offsets' own: forward samples at every training frame come out
+    # normalised to zero mean and unit spread on the arm entries.
+    relative.sampler.p_cur = 1.0
+    forward = relative.batch_at(np.random.default_rng(0), relative.train_frames).actions
+    arm = forward[..., :14].reshape(-1, 14)
+    np.testing.assert_allclose(arm.mean(axis=0), 0.0, atol=1e-4)
+    np.testing.assert_allclose(arm.std(axis=0), 1.0, rtol=1e-3)
