@@ -5,7 +5,8 @@ With `relative_actions` the arm joints of a chunk are predicted as offsets from 
 chunk was planned at (the grippers stay absolute: an opening is a width, not a motion). A
 policy that has to output an absolute joint configuration must map pixels to all seven joint
 angles to within the grasp tolerance; an offset only has to say which way and how far from
-where the arm is, and each new chunk starts again from the measured joints.
+where the arm is, and each new chunk starts again from the measured joints. Measured on
+workstation1 it did worse than absolute targets (README, "Relative arm actions").
 """
 
 from __future__ import annotations
@@ -21,6 +22,13 @@ def relative_mask(action_dim: int, absolute_dims: list[int] | tuple[int, ...]) -
             raise ValueError(f"absolute action dim {dim} outside [0, {action_dim})")
         mask[dim] = 0.0
     return mask
+
+
+def mask_of(config) -> np.ndarray | None:
+    """A `SwitchVLAConfig`'s relative mask, or None where it predicts absolute targets."""
+    if not config.relative_actions:
+        return None
+    return relative_mask(config.action_dim, config.absolute_action_dims)
 
 
 def to_relative(actions: np.ndarray, state: np.ndarray, mask: np.ndarray) -> np.ndarray:

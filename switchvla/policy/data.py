@@ -19,7 +19,7 @@ from control.home_poses import HomePoses
 from control.trajectory import PathLimits
 from switchvla.data.lerobot_reader import first_actions
 from switchvla.data.union import DatasetUnion
-from switchvla.policy.action_frame import relative_mask, to_relative
+from switchvla.policy.action_frame import mask_of, to_relative
 from switchvla.policy.configuration_switchvla import SwitchVLAConfig
 from switchvla.policy.frame_cache import open_frame_caches
 from switchvla.policy.language import InstructionEncoder, InstructionTokens
@@ -149,11 +149,7 @@ class TrainingData:
             for a, b in self.bounds
         ]
         train_frames = self.train_frames = self.frames_of(self.train_episodes)
-        self.relative = (
-            relative_mask(config.action_dim, config.absolute_action_dims)
-            if config.relative_actions
-            else None
-        )
+        self.relative = mask_of(config)
         self.stats = {
             "state": NormStats.fit(self.arrays.state[train_frames]),
             "action": NormStats.fit(

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from switchvla.policy.action_frame import relative_mask, to_absolute
+from switchvla.policy.action_frame import mask_of, to_absolute
 from switchvla.policy.data import TaskTable
 from switchvla.policy.ensembling import TemporalEnsembler
 from switchvla.policy.images import resize_frames
@@ -136,11 +136,7 @@ class SwitchVLAPolicy:
                 f"gripper_dims {outside} outside the action's {self.config.action_dim} entries"
             )
         self.stats, self.tasks = stats, tasks
-        self.relative = (
-            relative_mask(self.config.action_dim, self.config.absolute_action_dims)
-            if self.config.relative_actions
-            else None
-        )
+        self.relative = mask_of(self.config)
         self.home_poses = home_poses or {}
         self.encoder = InstructionEncoder(self.config)
         self.ensembler = TemporalEnsembler(
