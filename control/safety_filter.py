@@ -164,7 +164,7 @@ class SafetyFilter:
         robot = self.robot = kinematics.config
         n = self.n = robot.command_dim
         arms = np.concatenate([np.arange(n)[robot.arm_slice(i)] for i in range(robot.n_arms)])
-        grippers = np.array([robot.gripper_index(i) for i in range(robot.n_arms)])
+        grippers = np.array(robot.gripper_indices)
         dt = config.dt
         self.lower, self.upper = robot.command_lower.copy(), robot.command_upper.copy()
         acceleration = config.command_acceleration(robot)  # also validates its length

@@ -269,6 +269,11 @@ class RobotConfig:
     def gripper_index(self, arm_index: int) -> int:
         return self.n_arms * self.arm_dof + arm_index
 
+    @property
+    def gripper_indices(self) -> list[int]:
+        """Every arm's gripper entry of a command, in arm order."""
+        return [self.gripper_index(i) for i in range(self.n_arms)]
+
     @cached_property
     def command_names(self) -> tuple[str, ...]:
         arms = [arm.prefix + j for arm in self.arms for j in self.arm_joints]

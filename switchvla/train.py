@@ -346,8 +346,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
         raise SystemExit(
             f"error: scene={scene} but dataset {raw['dataset']} holds scenes {union.scenes}"
         )
-    robot = RobotConfig.from_dict(raw["robot"])
-    grippers = [robot.gripper_index(i) for i in range(robot.n_arms)]
+    grippers = RobotConfig.from_dict(raw["robot"]).gripper_indices
     config = model_config_from(policy_raw, object_names, grippers)
     limits = path_limits(raw)
     if process.main:

@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     arms = np.concatenate(
         [np.arange(robot.command_dim)[robot.arm_slice(i)] for i in range(robot.n_arms)]
     )
-    grippers = np.array([robot.gripper_index(i) for i in range(robot.n_arms)])
+    grippers = np.array(robot.gripper_indices)
     slack = env.safety_filter.config.position_margin
     rng = np.random.default_rng(args.seed)
     counts = {

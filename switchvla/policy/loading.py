@@ -152,6 +152,6 @@ def load_policy(
         checkpoint.tasks,
         settings,
         home_poses=checkpoint.home_poses,
-        gripper_dims=[config.robot.gripper_index(i) for i in range(config.robot.n_arms)],
+        gripper_dims=config.robot.gripper_indices,
         device=device or ("cuda" if torch.cuda.is_available() else "cpu"),
     )

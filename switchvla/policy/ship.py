@@ -236,7 +236,7 @@ _COMMAND_KEYS = ("dataset", "train.steps", "train.run_dir", "train.init_from")
 def training_overrides(config: dict) -> list[str]:
     """The overrides a run was trained with beyond its scene/policy/train choices: its saved
     config against those groups' defaults (so the card's command reproduces e.g. `p_cur`)."""
-    from switchvla.config import compose_config, overrides_between
+    from switchvla.config import compose_config, override_key, overrides_between
     from switchvla.train import prepare_overrides
 
     groups = [
@@ -249,7 +249,7 @@ def training_overrides(config: dict) -> list[str]:
         item
         for item in overrides_between(base, config)
         if not any(
-            item.lstrip("+").startswith(f"{key}=") or item.lstrip("+").startswith(f"{key}.")
+            override_key(item) == key or override_key(item).startswith(f"{key}.")
             for key in _COMMAND_KEYS
         )
     ]

@@ -328,8 +328,7 @@ def test_relative_actions_train_on_offsets_from_the_state(dataset_dir, tmp_path)
     model = read_checkpoint(run).model_config
     assert model.relative_actions and model.absolute_action_dims == [14, 15]
     limits = path_limits(compose_config(["scene=workstation1"]))
-    robot = load_config(["scene=workstation1"]).robot
-    grippers = [robot.gripper_index(i) for i in range(robot.n_arms)]
+    grippers = load_config(["scene=workstation1"]).robot.gripper_indices
 
     def data(relative: bool) -> TrainingData:
         config = make_config(
