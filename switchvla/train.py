@@ -127,8 +127,10 @@ def model_config_from(
     policy: dict[str, Any], object_names: list[str], gripper_dims: list[int] | None = None
 ) -> SwitchVLAConfig:
     """The policy group's preset + overrides + variant flags as one `SwitchVLAConfig`;
-    `gripper_dims` stay absolute with `relative_actions`."""
+    `gripper_dims` stay absolute with `relative_actions` (and are not recorded without it, so
+    the config of an absolute run matches checkpoints from before the option: `init_from`)."""
     weights = policy.get("loss_weights") or {}
+    relative = bool(policy.get("relative_actions", False))
     overrides = dict(policy.get("model_overrides") or {})
     overrides.update(
         observation=policy.get("observation", "rgb"),
@@ -140,8 +142,8 @@ def model_config_from(
         behavior_loss_weight=float(weights.get("behavior", 1e-4)),
         object_position_loss_weight=float(weights.get("object_position", 0.0)),
         pretrained_path=policy.get("pretrained_path"),
-        relative_actions=bool(policy.get("relative_actions", False)),
-        absolute_action_dims=list(gripper_dims or []),
+        relative_actions=relative,
+        absolute_action_dims=list(gripper_dims or []) if relative else [],
     )
     if overrides["observation"] == "state" or overrides["object_position_loss_weight"] > 0:
         overrides["object_names"] = list(object_names)

@@ -143,6 +143,10 @@ def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path):
     first, longer = tmp_path / "first", tmp_path / "longer"
     main(command(dataset_dir, first, 2))
     source = read_checkpoint(first)
+    # an absolute-action run records no absolute dims: its config equals that of checkpoints
+    # saved before `relative_actions` existed, so those still start runs
+    assert not source.model_config.relative_actions
+    assert source.model_config.absolute_action_dims == []
     # lr 0: the new run's steps leave the loaded weights exactly as they were
     main(command(dataset_dir, longer, 2, f"train.init_from={first}", "train.lr=0.0"))
     started = read_checkpoint(longer / "checkpoints" / "last.pt")
