@@ -22,6 +22,7 @@ import sys
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from omegaconf import OmegaConf
 
@@ -31,6 +32,7 @@ from switchvla.policy.checkpoint import (
     POLICY_FILE,
     CheckpointError,
     read_checkpoint,
+    resolve_checkpoint,
 )
 
 RUN_FILES = ("config.yaml", "metrics.csv", "metrics.png")
@@ -263,6 +265,50 @@ def initial_steps(path: str) -> str:
         return ""
 
 
+def training_command(config: Any, steps: int) -> str:
+    """The `switchvla.train` command line of a run's saved config (`steps` it ran)."""
+    datasets = dataset_list(config.dataset)
+    dataset_argument = datasets[0] if len(datasets) == 1 else f"[{','.join(datasets)}]"
+    command = (
+        f"python -m switchvla.train scene={config.scene.name} policy={config.policy.name} "
+        f"{shlex.quote('dataset=' + dataset_argument)} train={config.train.name} "
+        f"train.steps={steps}"
+    )
+    command += "".join(
+        f" {shlex.quote(item)}"
+        for item in training_overrides(OmegaConf.to_container(config, resolve=True))
+    )
+    init_from = config.train.get("init_from")
+    return command + (f" train.init_from={init_from}" if init_from else "")
+
+
+def run_folder(path: str | Path) -> Path | None:
+    """The folder holding a checkpoint's training config (a run or a shipped folder), if any."""
+    try:
+        file = resolve_checkpoint(path)
+    except CheckpointError:
+        return None
+    folder = file.parent.parent if file.parent.name == CHECKPOINT_DIR else file.parent
+    return folder if (folder / "config.yaml").is_file() else None
+
+
+def reproduce_commands(run: Path) -> list[str]:
+    """The training commands from scratch to `run`: a run started with `train.init_from`
+    is preceded by the commands of the run it started from (which writes to that path)."""
+    chain: list[str] = []
+    seen: set[Path] = set()
+    folder: Path | None = run
+    writes_to: Path | None = None  # the folder the next command's init_from reads
+    while folder is not None and folder.resolve() not in seen:
+        seen.add(folder.resolve())
+        config = OmegaConf.load(folder / "config.yaml")
+        command = training_command(config, read_checkpoint(folder).step)
+        chain.insert(0, command + (f" train.run_dir={writes_to}" if writes_to else ""))
+        init_from = config.train.get("init_from")
+        folder = writes_to = run_folder(init_from) if init_from else None
+    return chain
+
+
 def model_card(run: Path, dest_name: str) -> str:
     checkpoint = read_checkpoint(run / CHECKPOINT_DIR / POLICY_FILE)
     config = OmegaConf.load(run / "config.yaml")
@@ -304,22 +350,15 @@ def model_card(run: Path, dest_name: str) -> str:
         )
         if used
     )
+    observed = (
+        f"{', '.join(model.cameras)} at {model.image_size}x{model.image_size}{extras}"
+        if model.observation == "rgb"
+        else "the objects' poses from the simulator, no images: privileged, a diagnostic"
+    )
     inference = ", ".join(f"{k} {v}" for k, v in checkpoint.inference.items())
-    dataset_argument = datasets[0] if len(datasets) == 1 else f"[{','.join(datasets)}]"
-    command = (
-        f"python -m switchvla.train scene={config.scene.name} policy={policy.name} "
-        f"{shlex.quote('dataset=' + dataset_argument)} train={train.name} "
-        f"train.steps={checkpoint.step}"
-    )
-    command += "".join(
-        f" {shlex.quote(item)}"
-        for item in training_overrides(OmegaConf.to_container(config, resolve=True))
-    )
     init_from = train.get("init_from")
-    start = ""
-    if init_from:
-        command += f" train.init_from={init_from}"
-        start = f", initialised from `{init_from}`{initial_steps(init_from)}"
+    start = f", initialised from `{init_from}`{initial_steps(init_from)}" if init_from else ""
+    commands = "\n".join(f"    {line}" for line in reproduce_commands(run))
     data = "; ".join(
         dataset_summary(d, c) for d, c in zip(datasets, collections, strict=True)
     ) or dataset_summary(None, Collection())
@@ -342,8 +381,7 @@ def model_card(run: Path, dest_name: str) -> str:
 |---|---|
 | scene / tasks | {checkpoint.scene}: {tasks} |
 | model | preset `{model.preset}`, {params:,} parameters, observation `{model.observation}` \
-({", ".join(model.cameras)} at {model.image_size}x{model.image_size}{extras}), \
-K = {model.chunk_size}, language `{model.language}` |
+({observed}), K = {model.chunk_size}, language `{model.language}` |
 | wrist cameras | {mount_summary(checkpoint.wrist_camera)} |
 | top camera | {top_camera_summary(checkpoint.top_cameras, checkpoint.scenes)} |
 | data | {data} |
@@ -362,7 +400,7 @@ Curves: `metrics.csv`, `metrics.png`; the resolved training config: `config.yaml
 
 Reproduce (the {"dataset" if len(datasets) <= 1 else "datasets"} first: `{collect}`):
 
-    {command}
+{commands}
 
 Use:
 {uses}

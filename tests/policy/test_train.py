@@ -156,6 +156,11 @@ def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path):
     card = model_card(longer, "longer")
     assert f"initialised from `{first}` (its 2 steps)" in card
     assert f"train.init_from={first}" in card
+    # the card reproduces from scratch: the first run's command, writing where the second reads
+    commands = [line.strip() for line in card.splitlines() if "switchvla.train" in line]
+    assert len(commands) == 2
+    assert f"train.run_dir={first}" in commands[0] and "train.init_from" not in commands[0]
+    assert f"train.init_from={first}" in commands[1] and "train.lr=0.0" in commands[1]
     with pytest.raises(SystemExit, match=r"init_from.*use_behavior"):
         main(
             command(
