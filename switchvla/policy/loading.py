@@ -31,6 +31,12 @@ from switchvla.policy.checkpoint import (
 )
 from switchvla.policy.inference import InferenceSettings, SwitchVLAPolicy
 from switchvla.policy.modeling_switchvla import SwitchVLAModel
+from switchvla.policy.pose_estimation import (
+    EstimatedPosesPolicy,
+    EstimatorCheckpoint,
+    PoseReader,
+    estimator_beside,
+)
 from switchvla.sim.scene_config import CameraConfig
 
 log = logging.getLogger(__name__)
@@ -78,7 +84,9 @@ def build_model(checkpoint: PolicyCheckpoint, file: str | Path) -> SwitchVLAMode
     return model.eval()
 
 
-def check_compatible(checkpoint: PolicyCheckpoint, config: AppConfig, file: Path) -> None:
+def check_compatible(
+    checkpoint: PolicyCheckpoint, config: AppConfig, file: Path, estimator: PoseReader | None = None
+) -> None:
     model = checkpoint.model_config
     problems = []
     dim = config.robot.command_dim
@@ -94,14 +102,17 @@ def check_compatible(checkpoint: PolicyCheckpoint, config: AppConfig, file: Path
     configured = sorted(t.name for t in config.tasks)
     if not set(configured) <= set(trained):
         problems.append(f"tasks {trained} in the checkpoint, {configured} in the config")
-    if model.observation == "rgb":
-        missing = [c for c in model.cameras if c not in config.sim.cameras]
+    cameras = model.cameras if model.observation == "rgb" else []
+    if estimator is not None:
+        cameras = list(estimator.config.cameras)
+    if cameras:
+        missing = [c for c in cameras if c not in config.sim.cameras]
         if missing or not config.sim.render:
             problems.append(
-                f"needs rendered cameras {model.cameras}; sim.cameras is {list(config.sim.cameras)}"
+                f"needs rendered cameras {cameras}; sim.cameras is {list(config.sim.cameras)}"
                 f" and sim.render {config.sim.render}"
             )
-    else:
+    if model.observation == "state":
         objects = {o.name for o in config.scene.objects}
         missing = [o for o in model.object_names if o not in objects]
         if missing:
@@ -135,23 +146,46 @@ def inference_settings(checkpoint: PolicyCheckpoint, config: AppConfig | None) -
     return InferenceSettings.from_dict(merged)
 
 
+def attached_estimator(file: Path, device: str | torch.device) -> PoseReader | None:
+    """The pose estimator beside a state policy's `policy.pt`, ready to run; None if none."""
+    found = estimator_beside(file)
+    if found is None:
+        return None
+    try:
+        return PoseReader(EstimatorCheckpoint.load(found), device)
+    except (KeyError, TypeError, ValueError, RuntimeError) as error:
+        raise CheckpointError(found, f"bad pose estimator ({error})") from None
+
+
 def load_policy(
     path: str | Path, config: AppConfig, *, device: str | torch.device | None = None
-) -> SwitchVLAPolicy:
+) -> SwitchVLAPolicy | EstimatedPosesPolicy:
+    """The checkpoint's policy; a state policy with a `pose_estimator.pt` beside it comes
+    wrapped in `EstimatedPosesPolicy` (it then reads the cameras, not the simulator's poses)."""
     file = resolve_checkpoint(path)
     checkpoint = read_checkpoint(file)
-    check_compatible(checkpoint, config, file)
+    device = device or ("cuda" if torch.cuda.is_available() else "cpu")
+    estimator = (
+        attached_estimator(file, device) if checkpoint.model_config.observation == "state" else None
+    )
+    check_compatible(checkpoint, config, file, estimator)
     model = build_model(checkpoint, file)
     try:
         settings = inference_settings(checkpoint, config)
     except (TypeError, ValueError) as error:
         raise CheckpointError(file, f"bad inference settings ({error})") from None
-    return SwitchVLAPolicy(
+    policy = SwitchVLAPolicy(
         model,
         checkpoint.stats,
         checkpoint.tasks,
         settings,
         home_poses=checkpoint.home_poses,
         gripper_dims=config.robot.gripper_indices,
-        device=device or ("cuda" if torch.cuda.is_available() else "cpu"),
+        device=device,
     )
+    if estimator is None:
+        return policy
+    try:
+        return EstimatedPosesPolicy(policy, estimator)
+    except ValueError as error:
+        raise CheckpointError(file, str(error)) from None

@@ -1,0 +1,531 @@
+"""Object poses read off the camera images: the perception half of a camera policy.
+
+Given every object's pose, the state-observation policy meets the switching targets; the
+end-to-end camera policies, at the same budget and the same error on the demonstrations,
+still close 2 cm off the small objects (README, "Given the objects' poses"). This module
+trains what they lack on its own: a `PoseEstimator` (per camera, `keypoints.KeypointEncoder`'s
+spatial-softmax keypoints; with the joints, a 3-layer MLP to every object's 7-D pose) on
+every frame of the demonstrations, supervised by the poses the simulator recorded, as the
+policy's object-position head is. At run time `EstimatedPosesPolicy` puts its estimates in
+place of the observation's poses before a state-observation policy sees them, so the pair
+reads only images, joints and language; the simulator's poses are never passed on.
+
+    python -m switchvla.policy.pose_estimation train --dataset D [D ...] --out DIR
+    python -m switchvla.policy.pose_estimation attach DIR/pose_estimator.pt STATE_POLICY DEST
+
+`train` resumes from `DIR/estimator_last.pt`; `attach` copies a state policy's checkpoint
+folder to DEST with the estimator beside it, which `load_policy` then wraps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+from tqdm import tqdm
+
+from switchvla.data.errors import DatasetError
+from switchvla.data.union import DatasetUnion
+from switchvla.io_utils import atomic_path, write_json
+from switchvla.policy.configuration_switchvla import CAMERAS
+from switchvla.policy.data import split_episodes
+from switchvla.policy.frame_cache import open_frame_caches
+from switchvla.policy.images import PixelNormalizer, resize_frames
+from switchvla.policy.interface import PolicyOutput
+from switchvla.policy.keypoints import KeypointEncoder
+from switchvla.policy.modeling_switchvla import POSE_DIM
+from switchvla.policy.normalization import NormStats
+from switchvla.sim.observation import Observation
+
+ESTIMATOR_FILE = "pose_estimator.pt"
+RESUME_FILE = "estimator_last.pt"
+FORMAT = "switchvla-pose-estimator"
+
+
+@dataclass(frozen=True)
+class PoseEstimatorConfig:
+    object_names: tuple[str, ...]
+    state_dim: int
+    cameras: tuple[str, ...] = CAMERAS
+    image_size: int = 64
+    keypoint_channels: int = 32
+    hidden: int = 512
+
+    def validate(self) -> None:
+        unknown = [c for c in self.cameras if c not in CAMERAS]
+        if not self.cameras or unknown:
+            raise ValueError(
+                f"cameras {list(self.cameras)}; valid: a non-empty subset of {CAMERAS}"
+            )
+        if not self.object_names:
+            raise ValueError("object_names: the estimator needs at least one object")
+        for name in ("state_dim", "image_size", "keypoint_channels", "hidden"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        raw = asdict(self)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in raw.items()}
+
+    @staticmethod
+    def from_dict(raw: dict[str, Any]) -> PoseEstimatorConfig:
+        config = PoseEstimatorConfig(
+            **{k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+        )
+        config.validate()
+        return config
+
+
+class PoseEstimator(nn.Module):
+    """(B, cameras, S, S, 3) uint8 frames and (B, state_dim) normalised joints -> (B, 7 * objects)
+    normalised poses. One keypoint CNN serves every camera (its keypoints keep their camera's
+    place in the head's input); the joints tell an object in the hand from one at rest."""
+
+    def __init__(self, config: PoseEstimatorConfig) -> None:
+        super().__init__()
+        config.validate()
+        self.config = config
+        self.pixels = PixelNormalizer()
+        self.keypoints = KeypointEncoder(config.keypoint_channels)
+        features = len(config.cameras) * 2 * config.keypoint_channels + config.state_dim
+        outputs = POSE_DIM * len(config.object_names)
+        self.head = nn.Sequential(
+            nn.Linear(features, config.hidden),
+            nn.SiLU(),
+            nn.Linear(config.hidden, config.hidden),
+            nn.SiLU(),
+            nn.Linear(config.hidden, outputs),
+        )
+
+    def forward(self, images: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        batch = images.shape[0]
+        keypoints = self.keypoints(self.pixels(images)).reshape(batch, -1)
+        return self.head(torch.cat([keypoints, state], dim=-1))
+
+
+@dataclass
+class EstimatorCheckpoint:
+    config: PoseEstimatorConfig
+    weights: dict[str, torch.Tensor]
+    state_stats: NormStats
+    pose_stats: NormStats
+    step: int = 0
+    #: Where the training images came from: dataset roots, wrist mount, top cameras.
+    provenance: dict[str, Any] = field(default_factory=dict)
+    report: dict[str, Any] = field(default_factory=dict)  # held-out errors at `step`
+    training: dict[str, Any] | None = None  # optimizer and rng (estimator_last.pt only)
+
+    def save(self, path: str | Path) -> None:
+        payload = {
+            "format": FORMAT,
+            "config": self.config.to_dict(),
+            "weights": {k: v.detach().cpu() for k, v in self.weights.items()},
+            "state_stats": self.state_stats.to_dict(),
+            "pose_stats": self.pose_stats.to_dict(),
+            "step": int(self.step),
+            "provenance": self.provenance,
+            "report": self.report,
+        }
+        if self.training is not None:
+            payload["training"] = self.training
+        with atomic_path(path) as tmp:
+            torch.save(payload, tmp)
+
+    @staticmethod
+    def load(path: str | Path) -> EstimatorCheckpoint:
+        path = Path(path)
+        try:
+            raw = torch.load(path, map_location="cpu", weights_only=True)
+        except (OSError, RuntimeError, EOFError) as error:
+            raise ValueError(f"{path}: cannot read the pose estimator ({error})") from None
+        if not isinstance(raw, dict) or raw.get("format") != FORMAT:
+            raise ValueError(f"{path}: not a pose estimator file (format {FORMAT!r} expected)")
+        return EstimatorCheckpoint(
+            config=PoseEstimatorConfig.from_dict(raw["config"]),
+            weights=raw["weights"],
+            state_stats=NormStats.from_dict(raw["state_stats"]),
+            pose_stats=NormStats.from_dict(raw["pose_stats"]),
+            step=int(raw["step"]),
+            provenance=dict(raw.get("provenance") or {}),
+            report=dict(raw.get("report") or {}),
+            training=raw.get("training"),
+        )
+
+    def build(self) -> PoseEstimator:
+        model = PoseEstimator(self.config)
+        model.load_state_dict(self.weights)
+        return model.eval()
+
+
+def unit_quaternions(poses: np.ndarray) -> np.ndarray:
+    """(..., objects, 7) with each quaternion scaled to unit length and w >= 0 (q and -q are
+    one rotation; the recorded ones are kept that way)."""
+    out = np.array(poses, dtype=np.float64)
+    q = out[..., 3:]
+    q /= np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), 1e-9)
+    q *= np.where(q[..., :1] < 0, -1.0, 1.0)
+    return out
+
+
+class PoseReader:
+    """An `EstimatorCheckpoint` at run time: an observation's images and joints -> poses."""
+
+    def __init__(self, checkpoint: EstimatorCheckpoint, device: torch.device | str = "cpu") -> None:
+        self.checkpoint = checkpoint
+        self.config = checkpoint.config
+        self.device = torch.device(device)
+        self.model = checkpoint.build().to(self.device)
+
+    def missing_cameras(self, available: list[str] | tuple[str, ...]) -> list[str]:
+        return [c for c in self.config.cameras if c not in available]
+
+    @torch.no_grad()
+    def __call__(self, observation: Observation) -> dict[str, np.ndarray]:
+        missing = self.missing_cameras(list(observation.images))
+        if missing:
+            raise ValueError(
+                f"observation lacks cameras {missing} (has {sorted(observation.images)}); "
+                "the pose estimator needs sim.render and these cameras in sim.cameras"
+            )
+        size = self.config.image_size
+        frames = np.stack([resize_frames(observation.images[c], size) for c in self.config.cameras])
+        state = self.checkpoint.state_stats.normalize(observation.joint_positions)
+        predicted = (
+            self.model(
+                torch.from_numpy(frames[None]).to(self.device),
+                torch.from_numpy(state[None]).to(self.device),
+            )[0]
+            .cpu()
+            .numpy()
+        )
+        poses = self.checkpoint.pose_stats.denormalize(predicted).reshape(-1, POSE_DIM)
+        poses = unit_quaternions(poses)
+        return {name: poses[k] for k, name in enumerate(self.config.object_names)}
+
+
+class EstimatedPosesPolicy:
+    """A state-observation policy that sees the estimator's poses, never the simulator's."""
+
+    def __init__(self, policy: Any, reader: PoseReader) -> None:
+        missing = [n for n in policy.config.object_names if n not in reader.config.object_names]
+        if missing:
+            raise ValueError(
+                f"the pose estimator does not estimate {missing}, which the policy reads"
+            )
+        self.policy, self.reader = policy, reader
+        self.config = policy.config
+        self.settings = policy.settings
+        self.home_poses = policy.home_poses
+
+    def reset(self) -> None:
+        self.policy.reset()
+
+    def step(self, observation: Observation, instruction: str) -> PolicyOutput:
+        started = time.perf_counter()
+        estimated = replace(observation, object_poses=self.reader(observation))
+        estimate_ms = (time.perf_counter() - started) * 1e3
+        output = self.policy.step(estimated, instruction)
+        output.timing_ms["pose_estimate"] = estimate_ms
+        output.timing_ms["step"] = output.timing_ms.get("step", 0.0) + estimate_ms
+        return output
+
+
+# --- training ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class EstimatorTraining:
+    steps: int = 4000
+    batch_size: int = 64
+    lr: float = 1e-3
+    lr_min: float = 1e-5  # cosine decay to this at `steps`
+    weight_decay: float = 1e-4
+    holdout_fraction: float = 0.2  # by episode, as the policy trainer splits
+    split_seed: int = 0
+    seed: int = 0
+    eval_every: int = 500
+    keypoint_channels: int = 32
+    hidden: int = 512
+
+
+class PoseFrames:
+    """Every frame of the datasets: images (the trainer's frame cache), joints and poses."""
+
+    def __init__(
+        self,
+        dataset: list[str],
+        cache_dir: Path,
+        config_cameras: tuple[str, ...],
+        size: int,
+        s: EstimatorTraining,
+    ) -> None:
+        union = DatasetUnion.open(dataset)
+        if union.arrays.object_poses is None:
+            raise ValueError(f"dataset {dataset} records no object poses")
+        self.union = union
+        self.objects = tuple(union.spec.object_names)
+        self.frames = open_frame_caches(union.readers, list(config_cameras), size, cache_dir)
+        train, held = split_episodes(
+            [e.task_index for e in union.episodes], s.holdout_fraction, s.split_seed
+        )
+
+        def frames_of(episodes: list[int]) -> np.ndarray:
+            return np.concatenate(
+                [
+                    np.arange(union.episodes[k].from_index, union.episodes[k].to_index)
+                    for k in episodes
+                ]
+            )
+
+        self.train, self.held = frames_of(train), frames_of(held)
+        arrays = union.arrays
+        self.state_stats = NormStats.fit(arrays.state[self.train])
+        poses = unit_quaternions(arrays.object_poses.reshape(len(arrays.state), -1, POSE_DIM))
+        self.poses = poses.reshape(len(arrays.state), -1)
+        self.pose_stats = NormStats.fit(self.poses[self.train], floor=1e-3)
+        self.states = self.state_stats.normalize(arrays.state)
+        self.targets = self.pose_stats.normalize(self.poses)
+
+    def batch(self, index: np.ndarray) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        order = np.argsort(index)
+        images = np.empty((len(index), *self.frames.shape[1:]), dtype=np.uint8)
+        images[order] = self.frames[index[order]]
+        return (
+            torch.from_numpy(images),
+            torch.from_numpy(self.states[index]),
+            torch.from_numpy(self.targets[index]),
+        )
+
+
+def held_out_report(model: PoseEstimator, data: PoseFrames, limit: int = 4000) -> dict[str, Any]:
+    """Position error (cm, RMS over x, y, z) per object on held-out frames, evenly spaced."""
+    index = data.held[np.linspace(0, len(data.held) - 1, min(limit, len(data.held))).astype(int)]
+    model.eval()
+    with torch.no_grad():
+        predicted = torch.cat(
+            [model(*data.batch(index[i : i + 128])[:2]) for i in range(0, len(index), 128)]
+        ).numpy()
+    model.train()
+    estimate = data.pose_stats.denormalize(predicted).reshape(len(index), -1, POSE_DIM)
+    truth = data.poses[index].reshape(len(index), -1, POSE_DIM)
+    report: dict[str, Any] = {
+        "held_out_frames": int(len(index)),
+        "normalised_mse": float(((predicted - data.targets[index]) ** 2).mean()),
+        "objects": {},
+    }
+    for k, name in enumerate(data.objects):
+        error = np.linalg.norm(estimate[:, k, :3] - truth[:, k, :3], axis=-1) * 100.0
+        spread = np.linalg.norm(truth[:, k, :3] - truth[:, k, :3].mean(0), axis=-1) * 100.0
+        report["objects"][name] = {
+            "position_rmse_cm": float(np.sqrt((error**2).mean())),
+            "position_median_cm": float(np.median(error)),
+            "position_p95_cm": float(np.percentile(error, 95)),
+            "spread_rmse_cm": float(np.sqrt((spread**2).mean())),  # predicting the mean
+        }
+    return report
+
+
+def cosine_lr(step: int, s: EstimatorTraining) -> float:
+    return s.lr_min + 0.5 * (s.lr - s.lr_min) * (
+        1.0 + math.cos(math.pi * min(step, s.steps) / s.steps)
+    )
+
+
+def train(
+    dataset: list[str], out: Path, s: EstimatorTraining, cache_dir: Path | None = None
+) -> EstimatorCheckpoint:
+    """Train (or resume) the estimator into `out`; returns the final checkpoint."""
+    data = PoseFrames(dataset, cache_dir or out / "cache", CAMERAS, 64, s)
+    config = PoseEstimatorConfig(
+        object_names=data.objects,
+        state_dim=data.states.shape[1],
+        keypoint_channels=s.keypoint_channels,
+        hidden=s.hidden,
+    )
+    torch.manual_seed(s.seed)
+    model = PoseEstimator(config)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=s.lr, weight_decay=s.weight_decay)
+    rng = np.random.default_rng(s.seed)
+    start, history = 0, []
+    resume = out / RESUME_FILE
+    if resume.is_file():
+        saved = EstimatorCheckpoint.load(resume)
+        if saved.config != config or saved.training is None:
+            raise ValueError(
+                f"{resume}: made with another dataset or settings; remove it to restart"
+            )
+        model.load_state_dict(saved.weights)
+        optimizer.load_state_dict(saved.training["optimizer"])
+        rng.bit_generator.state = saved.training["rng"]
+        start, history = saved.step, list(saved.training["history"])
+        print(f"resuming {resume} at step {start}")
+    provenance = {
+        "datasets": [str(r) for r in data.union.roots],
+        "wrist_camera": data.union.spec.wrist_camera,
+        "top_cameras": data.union.top_cameras,
+        "training": asdict(s),
+        "train_frames": int(len(data.train)),
+    }
+
+    def checkpoint(step: int, report: dict, with_training: bool) -> EstimatorCheckpoint:
+        return EstimatorCheckpoint(
+            config,
+            {k: v.clone() for k, v in model.state_dict().items()},
+            data.state_stats,
+            data.pose_stats,
+            step,
+            provenance,
+            report,
+            {
+                "optimizer": optimizer.state_dict(),
+                "rng": rng.bit_generator.state,
+                "history": history,
+            }
+            if with_training
+            else None,
+        )
+
+    started = time.perf_counter()
+    bar = tqdm(range(start, s.steps), initial=start, total=s.steps, desc="pose estimator")
+    for step in bar:
+        for group in optimizer.param_groups:
+            group["lr"] = cosine_lr(step, s)
+        images, states, targets = data.batch(rng.choice(data.train, size=s.batch_size))
+        loss = F.mse_loss(model(images, states), targets)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        bar.set_postfix(loss=f"{loss.item():.4f}")
+        done = step + 1
+        if done % s.eval_every == 0 or done == s.steps:
+            report = held_out_report(model, data)
+            history.append({"step": done, "loss": float(loss.item()), **report})
+            worst = max(v["position_rmse_cm"] for v in report["objects"].values())
+            bar.write(
+                f"step {done}: held-out normalised mse {report['normalised_mse']:.4f}, "
+                f"worst object position rmse {worst:.2f} cm"
+            )
+            checkpoint(done, report, with_training=True).save(resume)
+    final = checkpoint(s.steps, history[-1] if history else held_out_report(model, data), False)
+    final.report = {**final.report, "elapsed_s_this_run": time.perf_counter() - started}
+    final.save(out / ESTIMATOR_FILE)
+    write_json(out / "history.json", history)
+    return final
+
+
+# --- attaching to a state policy --------------------------------------------------------------
+
+
+def attach(estimator: Path, policy: Path, dest: Path) -> Path:
+    """Copy the state policy's checkpoint folder to `dest` with the estimator beside
+    `policy.pt`; refuses a policy that reads images, or one trained on other camera views."""
+    from switchvla.policy.checkpoint import read_checkpoint, resolve_checkpoint
+
+    file = resolve_checkpoint(policy)
+    checkpoint = read_checkpoint(file)
+    if checkpoint.model_config.observation != "state":
+        raise ValueError(
+            f"{file}: observation {checkpoint.model_config.observation!r}; "
+            "attach a pose estimator to a policy with observation 'state'"
+        )
+    reader = EstimatorCheckpoint.load(estimator)
+    missing = [
+        n for n in checkpoint.model_config.object_names if n not in reader.config.object_names
+    ]
+    if missing:
+        raise ValueError(f"{estimator} does not estimate {missing}, which {file} reads")
+    seen = reader.provenance.get("wrist_camera")
+    if checkpoint.wrist_camera is not None and seen is not None and seen != checkpoint.wrist_camera:
+        raise ValueError(
+            f"{estimator} saw wrist cameras {seen}, {file} records {checkpoint.wrist_camera}"
+        )
+    for scene, top in checkpoint.top_cameras.items():
+        other = (reader.provenance.get("top_cameras") or {}).get(scene)
+        if other is not None and other != top:
+            raise ValueError(
+                f"{estimator} saw the {scene} top camera {other}, {file} records {top}"
+            )
+    if dest.resolve() != file.parent.resolve():
+        dest.mkdir(parents=True, exist_ok=True)
+        for item in file.parent.iterdir():
+            if item.is_file() and item.name != ESTIMATOR_FILE:
+                shutil.copy2(item, dest / item.name)
+    shutil.copy2(estimator, dest / ESTIMATOR_FILE)
+    return dest
+
+
+def estimator_beside(policy_file: Path) -> Path | None:
+    """The pose estimator attached to a policy checkpoint file, if any."""
+    candidate = Path(policy_file).parent / ESTIMATOR_FILE
+    return candidate if candidate.is_file() else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m switchvla.policy.pose_estimation",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+    defaults = EstimatorTraining()
+    fit = commands.add_parser("train", help="train (or resume) an estimator on demonstrations")
+    fit.add_argument("--dataset", nargs="+", required=True, help="datasets of switchvla.collect")
+    fit.add_argument("--out", type=Path, required=True, help="run folder (resumes from it)")
+    fit.add_argument("--steps", type=int, default=defaults.steps)
+    fit.add_argument("--batch-size", type=int, default=defaults.batch_size)
+    fit.add_argument("--lr", type=float, default=defaults.lr)
+    fit.add_argument("--eval-every", type=int, default=defaults.eval_every)
+    fit.add_argument(
+        "--cache-dir",
+        type=Path,
+        default=None,
+        help="decoded-frame cache (default OUT/cache; a training run's cache/ serves)",
+    )
+    fit.add_argument("--threads", type=int, default=2, help="torch threads")
+    fit.add_argument("--json", action="store_true", help="print the final report as JSON")
+    join = commands.add_parser("attach", help="a state policy + an estimator -> a camera policy")
+    join.add_argument("estimator", type=Path, help="pose_estimator.pt of `train`")
+    join.add_argument("policy", type=Path, help="a state-observation checkpoint (file or folder)")
+    join.add_argument("dest", type=Path, help="the new checkpoint folder")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "attach":
+            print(attach(args.estimator, args.policy, args.dest))
+            return 0
+        if min(args.steps, args.batch_size, args.eval_every) < 1 or args.lr <= 0:
+            parser.error("--steps, --batch-size and --eval-every must be >= 1, --lr > 0")
+        torch.set_num_threads(args.threads)
+        settings = replace(
+            defaults,
+            steps=args.steps,
+            batch_size=args.batch_size,
+            lr=args.lr,
+            eval_every=args.eval_every,
+        )
+        final = train(list(args.dataset), args.out, settings, args.cache_dir)
+    except (ValueError, DatasetError, FileNotFoundError) as error:
+        raise SystemExit(f"error: {error}") from None
+    if args.json:
+        print(json.dumps(final.report, indent=2))
+    else:
+        for name, row in final.report["objects"].items():
+            print(
+                f"{name:14s} held-out {row['position_rmse_cm']:.2f} cm "
+                f"(median {row['position_median_cm']:.2f}; mean pose {row['spread_rmse_cm']:.2f})"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,115 @@
+"""The pose estimator: trains and resumes on demonstrations, attaches to a state policy only,
+and the pair acts on the estimates alone (the simulator's poses never reach the policy)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from switchvla.config import load_config
+from switchvla.policy.checkpoint import CheckpointError
+from switchvla.policy.loading import load_policy
+from switchvla.policy.pose_estimation import (
+    ESTIMATOR_FILE,
+    RESUME_FILE,
+    EstimatedPosesPolicy,
+    EstimatorCheckpoint,
+    EstimatorTraining,
+    attach,
+    main,
+    train,
+    unit_quaternions,
+)
+from switchvla.sim.observation import Observation
+from switchvla.train import main as train_policy
+from tests.policy.test_train import command
+
+SETTINGS = EstimatorTraining(steps=3, batch_size=4, eval_every=2, hidden=16, keypoint_channels=4)
+
+
+@pytest.fixture(scope="module")
+def estimator(dataset_dir, tmp_path_factory):
+    out = tmp_path_factory.mktemp("pose")
+    train([str(dataset_dir)], out, SETTINGS)
+    return out
+
+
+def test_training_reports_each_objects_error_in_cm(estimator):
+    final = EstimatorCheckpoint.load(estimator / ESTIMATOR_FILE)
+    assert final.step == 3 and final.training is None
+    assert set(final.report["objects"]) == {"lemon", "plate"}
+    for row in final.report["objects"].values():
+        assert math.isfinite(row["position_rmse_cm"]) and row["spread_rmse_cm"] >= 0.0
+    resume = EstimatorCheckpoint.load(estimator / RESUME_FILE)
+    assert resume.step == 3 and resume.training is not None  # written at step 2, then 3
+
+
+def test_a_longer_run_resumes_where_the_last_stopped(dataset_dir, estimator, capsys):
+    longer = EstimatorTraining(**{**SETTINGS.__dict__, "steps": 4})
+    final = train([str(dataset_dir)], estimator, longer)
+    assert final.step == 4
+    assert "at step 3" in capsys.readouterr().out
+
+
+def test_resuming_with_other_settings_is_refused(dataset_dir, estimator):
+    with pytest.raises(ValueError, match="another dataset or settings"):
+        train(
+            [str(dataset_dir)], estimator, EstimatorTraining(**{**SETTINGS.__dict__, "hidden": 8})
+        )
+
+
+def test_quaternions_come_out_unit_with_w_non_negative():
+    poses = np.array([[[0.1, 0.2, 0.3, -2.0, 0.0, 0.0, 2.0]]])
+    out = unit_quaternions(poses)
+    assert np.allclose(np.linalg.norm(out[..., 3:], axis=-1), 1.0)
+    assert out[0, 0, 3] > 0 and np.allclose(out[0, 0, :3], poses[0, 0, :3])
+
+
+def observation_without_poses(app_config) -> Observation:
+    rng = np.random.default_rng(0)
+    return Observation(
+        step=0,
+        time_s=0.0,
+        images={
+            c: rng.integers(0, 256, (128, 128, 3), dtype=np.uint8) for c in app_config.sim.cameras
+        },
+        joint_positions=app_config.robot.home_command.copy(),
+        object_poses={"lemon": np.full(7, np.nan), "plate": np.full(7, np.nan)},
+        articulations={},
+        gripper_contacts={},
+    )
+
+
+def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
+    dataset_dir, estimator, tmp_path
+):
+    train_policy(command(dataset_dir, tmp_path / "state", 2, "policy.observation=state"))
+    dest = attach(estimator / ESTIMATOR_FILE, tmp_path / "state", tmp_path / "camera")
+    app_config = load_config(["scene=workstation1"])
+    policy = load_policy(dest, app_config, device="cpu")
+    assert isinstance(policy, EstimatedPosesPolicy)
+    # NaN simulator poses: had the policy read them, its action would be NaN.
+    output = policy.step(observation_without_poses(app_config), "pick up lemon place on plate")
+    assert np.all(np.isfinite(output.action)) and "pose_estimate" in output.timing_ms
+    no_cameras = load_config(["scene=workstation1", "sim.render=false"])
+    with pytest.raises(CheckpointError, match="needs rendered cameras"):
+        load_policy(dest, no_cameras, device="cpu")
+
+
+def test_attaching_to_a_camera_policy_is_refused(dataset_dir, estimator, tmp_path):
+    train_policy(command(dataset_dir, tmp_path / "rgb", 2))
+    with pytest.raises(ValueError, match="observation 'rgb'"):
+        attach(estimator / ESTIMATOR_FILE, tmp_path / "rgb", tmp_path / "camera")
+    with pytest.raises(SystemExit, match=r"^error: .*observation 'rgb'"):
+        main(
+            ["attach", str(estimator / ESTIMATOR_FILE), str(tmp_path / "rgb"), str(tmp_path / "c")]
+        )
+
+
+def test_bad_arguments_are_refused(tmp_path):
+    with pytest.raises(SystemExit):
+        main(["train", "--dataset", "d", "--out", str(tmp_path), "--steps", "0"])
+    with pytest.raises(SystemExit, match=r"^error: "):
+        main(["train", "--dataset", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
