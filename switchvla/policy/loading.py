@@ -9,7 +9,9 @@ what a policy was trained on: `camera_overrides` turns the checkpoint's recorded
 and top camera into config overrides, which the evaluation and the demo apply before they
 build the simulator (an override the user gives for the same field wins, with a warning).
 Inference settings in `config.raw["policy"]["inference"]` (when the evaluation composes a
-policy group) override the checkpoint's.
+policy group) override the checkpoint's. A state-observation checkpoint folder that also holds
+`pose_estimator.pt` (`switchvla.policy.pose_estimation attach`) loads as a camera policy: the
+estimator's poses replace the simulator's before the policy sees the observation.
 """
 
 from __future__ import annotations

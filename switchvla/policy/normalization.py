@@ -22,7 +22,7 @@ class NormStats:
     std: np.ndarray  # (D,), floored
 
     @staticmethod
-    def fit(values: np.ndarray, floor: float = STD_FLOOR) -> NormStats:
+    def fit(values: np.ndarray, floor: float | np.ndarray = STD_FLOOR) -> NormStats:
         data = np.asarray(values, dtype=np.float64).reshape(len(values), -1)
         if len(data) == 0:
             raise ValueError("normalisation stats of an empty array")

@@ -31,7 +31,6 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 from tqdm import tqdm
 
@@ -49,6 +48,12 @@ from switchvla.policy.normalization import NormStats
 from switchvla.sim.observation import Observation
 
 ESTIMATOR_FILE = "pose_estimator.pt"
+#: Floors of the target stds, per pose entry: a plate that never tilts must not turn a
+#: 0.1 degree wobble into a unit of loss (positions in m, quaternion components).
+POSITION_STD_FLOOR, QUATERNION_STD_FLOOR = 5e-3, 5e-2
+#: Loss weight of the quaternion entries against the positions': only the cookie's yaw steers
+#: a grasp, the lemon's is not visible, and a 2 cm position error is what fails a pick.
+QUATERNION_WEIGHT = 0.1
 RESUME_FILE = "estimator_last.pt"
 FORMAT = "switchvla-pose-estimator"
 
@@ -168,6 +173,12 @@ class EstimatorCheckpoint:
         return model.eval()
 
 
+def yaw_of(quaternions: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions (w, x, y, z) -> (...) rotation about the vertical, rad."""
+    w, x, y, z = np.moveaxis(np.asarray(quaternions, dtype=np.float64), -1, 0)
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
 def unit_quaternions(poses: np.ndarray) -> np.ndarray:
     """(..., objects, 7) with each quaternion scaled to unit length and w >= 0 (q and -q are
     one rotation; the recorded ones are kept that way)."""
@@ -224,9 +235,12 @@ class EstimatedPosesPolicy:
                 f"the pose estimator does not estimate {missing}, which the policy reads"
             )
         self.policy, self.reader = policy, reader
-        self.config = policy.config
-        self.settings = policy.settings
-        self.home_poses = policy.home_poses
+
+    def __getattr__(self, name: str) -> Any:
+        """Everything else (ensembler, l_pre, c_pre, ...) is the wrapped policy's."""
+        if name == "policy":  # not set yet (copy, unpickling): no recursion
+            raise AttributeError(name)
+        return getattr(self.policy, name)
 
     def reset(self) -> None:
         self.policy.reset()
@@ -293,7 +307,12 @@ class PoseFrames:
         self.state_stats = NormStats.fit(arrays.state[self.train])
         poses = unit_quaternions(arrays.object_poses.reshape(len(arrays.state), -1, POSE_DIM))
         self.poses = poses.reshape(len(arrays.state), -1)
-        self.pose_stats = NormStats.fit(self.poses[self.train], floor=1e-3)
+        per_pose = np.array([POSITION_STD_FLOOR] * 3 + [QUATERNION_STD_FLOOR] * 4)
+        self.pose_stats = NormStats.fit(
+            self.poses[self.train], floor=np.tile(per_pose, len(self.objects))
+        )
+        weight = np.array([1.0] * 3 + [QUATERNION_WEIGHT] * 4, dtype=np.float32)
+        self.loss_weight = torch.from_numpy(np.tile(weight, len(self.objects)))
         self.states = self.state_stats.normalize(arrays.state)
         self.targets = self.pose_stats.normalize(self.poses)
 
@@ -327,11 +346,13 @@ def held_out_report(model: PoseEstimator, data: PoseFrames, limit: int = 4000) -
     for k, name in enumerate(data.objects):
         error = np.linalg.norm(estimate[:, k, :3] - truth[:, k, :3], axis=-1) * 100.0
         spread = np.linalg.norm(truth[:, k, :3] - truth[:, k, :3].mean(0), axis=-1) * 100.0
+        turn = np.angle(np.exp(1j * (yaw_of(estimate[:, k, 3:]) - yaw_of(truth[:, k, 3:]))))
         report["objects"][name] = {
             "position_rmse_cm": float(np.sqrt((error**2).mean())),
             "position_median_cm": float(np.median(error)),
             "position_p95_cm": float(np.percentile(error, 95)),
             "spread_rmse_cm": float(np.sqrt((spread**2).mean())),  # predicting the mean
+            "yaw_rmse_deg": float(np.degrees(np.sqrt((turn**2).mean()))),
         }
     return report
 
@@ -402,7 +423,7 @@ def train(
         for group in optimizer.param_groups:
             group["lr"] = cosine_lr(step, s)
         images, states, targets = data.batch(rng.choice(data.train, size=s.batch_size))
-        loss = F.mse_loss(model(images, states), targets)
+        loss = (data.loss_weight * (model(images, states) - targets) ** 2).mean()
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
@@ -462,7 +483,48 @@ def attach(estimator: Path, policy: Path, dest: Path) -> Path:
             if item.is_file() and item.name != ESTIMATOR_FILE:
                 shutil.copy2(item, dest / item.name)
     shutil.copy2(estimator, dest / ESTIMATOR_FILE)
+    card = dest / "MODEL_CARD.md"
+    before = card.read_text() if card.is_file() else ""
+    with atomic_path(card) as tmp:
+        tmp.write_text(before + estimator_card(reader, file, dest))
     return dest
+
+
+def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str:
+    """The model card section that says the policy's poses come from the images, and how."""
+    s = reader.provenance.get("training") or {}
+    datasets = " ".join(reader.provenance.get("datasets") or [])
+    rows = "\n".join(
+        f"| {name} | {row['position_rmse_cm']:.2f} | {row['position_median_cm']:.2f} | "
+        f"{row['position_p95_cm']:.2f} | {row['spread_rmse_cm']:.2f} |"
+        for name, row in (reader.report.get("objects") or {}).items()
+    )
+    command = "python -m switchvla.policy.pose_estimation"
+    return f"""
+## Pose estimator (`{ESTIMATOR_FILE}`): this checkpoint reads the cameras
+
+With `{ESTIMATOR_FILE}` beside `policy.pt`, `load_policy` feeds the policy above the object
+poses that `switchvla.policy.pose_estimation.PoseEstimator` reads off the
+{", ".join(reader.config.cameras)} images ({reader.config.image_size} px) and the joints at
+every step; the simulator's poses never reach it. The estimator: a spatial-softmax keypoint
+CNN ({reader.config.keypoint_channels} keypoints per camera) and a 3-layer MLP (width
+{reader.config.hidden}), trained on every frame of {datasets}
+({reader.provenance.get("train_frames", "?")} training frames) for {reader.step} steps x
+batch {s.get("batch_size", "?")}, lr {s.get("lr", "?")} with a cosine decay to
+{s.get("lr_min", "?")}, supervised by the poses the simulator recorded.
+
+Held-out position error on {reader.report.get("held_out_frames", "?")} frames of held-out
+episodes (cm; "mean pose": predicting each object's mean position):
+
+| object | RMSE | median | 95th percentile | mean pose |
+|---|---|---|---|---|
+{rows}
+
+Reproduce:
+
+    {command} train --dataset {datasets} --out OUT --steps {reader.step}
+    {command} attach OUT/{ESTIMATOR_FILE} {policy.parent} {dest}
+"""
 
 
 def estimator_beside(policy_file: Path) -> Path | None:
