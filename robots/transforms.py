@@ -47,6 +47,12 @@ def matrix_to_quat_wxyz(rotation: np.ndarray) -> np.ndarray:
     return quat / np.linalg.norm(quat) * (1 if quat[0] >= 0 else -1)
 
 
+def quaternion_yaw(quaternion_wxyz: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions (w, x, y, z) -> (...) rotation about the vertical axis, rad."""
+    w, x, y, z = np.moveaxis(np.asarray(quaternion_wxyz, dtype=np.float64), -1, 0)
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
 def rotation_angle(rotation: np.ndarray) -> float:
     """Angle (rad) of a rotation matrix, robust near 0 and pi."""
     cos = np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)

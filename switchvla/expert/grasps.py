@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from robots.transforms import rpy_matrix
+from robots.transforms import quaternion_yaw, rpy_matrix
 from switchvla.sim.scene_config import ObjectConfig, SlidingDoorConfig
 
 
 def yaw_of(quaternion_wxyz: np.ndarray) -> float:
-    w, x, y, z = quaternion_wxyz
-    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    return float(quaternion_yaw(quaternion_wxyz))
 
 
 def pose(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:

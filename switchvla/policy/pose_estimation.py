@@ -34,6 +34,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+from robots.transforms import quaternion_yaw
 from switchvla.data.errors import DatasetError
 from switchvla.data.union import DatasetUnion
 from switchvla.io_utils import atomic_path, write_json
@@ -171,12 +172,6 @@ class EstimatorCheckpoint:
         model = PoseEstimator(self.config)
         model.load_state_dict(self.weights)
         return model.eval()
-
-
-def yaw_of(quaternions: np.ndarray) -> np.ndarray:
-    """(..., 4) quaternions (w, x, y, z) -> (...) rotation about the vertical, rad."""
-    w, x, y, z = np.moveaxis(np.asarray(quaternions, dtype=np.float64), -1, 0)
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def unit_quaternions(poses: np.ndarray) -> np.ndarray:
@@ -346,7 +341,9 @@ def held_out_report(model: PoseEstimator, data: PoseFrames, limit: int = 4000) -
     for k, name in enumerate(data.objects):
         error = np.linalg.norm(estimate[:, k, :3] - truth[:, k, :3], axis=-1) * 100.0
         spread = np.linalg.norm(truth[:, k, :3] - truth[:, k, :3].mean(0), axis=-1) * 100.0
-        turn = np.angle(np.exp(1j * (yaw_of(estimate[:, k, 3:]) - yaw_of(truth[:, k, 3:]))))
+        turn = np.angle(
+            np.exp(1j * (quaternion_yaw(estimate[:, k, 3:]) - quaternion_yaw(truth[:, k, 3:])))
+        )
         report["objects"][name] = {
             "position_rmse_cm": float(np.sqrt((error**2).mean())),
             "position_median_cm": float(np.median(error)),
