@@ -343,6 +343,14 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
         object_names = list(union.spec.object_names)
     except (ValueError, DatasetError) as error:
         raise SystemExit(f"error: {error}") from None
+    estimator = policy_raw.get("pose_estimator")
+    if estimator is not None and policy_raw.get("observation") != "state":
+        raise SystemExit(
+            f"error: policy.pose_estimator={estimator} needs policy.observation=state "
+            f"(got {policy_raw.get('observation')!r})"
+        )
+    if estimator is not None and not Path(estimator).is_file():
+        raise SystemExit(f"error: policy.pose_estimator={estimator}: no such file")
     scene = str(raw["scene"]["name"])
     if scene not in union.scenes:
         raise SystemExit(
@@ -365,6 +373,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             # absent (older configs): Algorithm 1's c_pre = c_t
             c_pre_window=int(policy_raw.get("c_pre_window", 0)),
             c_pre_flip=float(policy_raw.get("c_pre_flip", 0.0)),
+            pose_estimator=policy_raw.get("pose_estimator"),
             holdout_fraction=settings.holdout_fraction,
             split_seed=settings.split_seed,
             cache_dir=run_dir / "cache",

@@ -7,6 +7,9 @@ model: cpu
 model_overrides: {}
 # rgb: camera images (DaViT tokens); state: privileged object poses (fast experiments).
 observation: rgb
+# With observation state: a pose_estimator.pt (switchvla.policy.pose_estimation) whose poses,
+# read off the images, the policy trains on in place of the recorded ones; null: recorded.
+pose_estimator: null
 # true: arm joints of each chunk as offsets from the joints at its start, grippers absolute
 # (switchvla/policy/action_frame.py); false: absolute joint targets.
 relative_actions: false

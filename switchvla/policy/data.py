@@ -9,7 +9,7 @@ from a table computed once (four instructions, thousands of samples).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -112,12 +112,15 @@ class TrainingData:
         rest_tolerance: float | None = 0.05,
         c_pre_window: int = 4,
         c_pre_flip: float = 0.1,
+        pose_estimator: str | Path | None = None,
     ) -> None:
         """`rest_tolerance`: drop each episode's trailing frames back at its start pose
         (`sampling.frames_before_rest`); None keeps every frame. `c_pre_window`, `c_pre_flip`:
         the previous contact of switch samples (`sampling` module docstring). `root` may list
         several datasets (`switchvla.data.union`): one policy for several scenes, whose switch
-        samples pair tasks of one scene only."""
+        samples pair tasks of one scene only. `pose_estimator` (state observation only): train
+        on the poses that estimator reads off the images instead of the recorded ones
+        (`pose_estimation.estimated_poses`), the input the policy gets once it is attached."""
         self.reader = DatasetUnion.open(root)
         self.config = config
         if self.reader.num_episodes == 0:
@@ -177,7 +180,14 @@ class TrainingData:
                     f"model object_names {config.object_names} != dataset's {self.object_names}"
                 )
         if config.observation == "state":
+            if pose_estimator is not None:
+                from switchvla.policy.pose_estimation import estimated_poses
+
+                poses = estimated_poses(pose_estimator, self.reader, Path(cache_dir), progress)
+                self.arrays = replace(self.arrays, object_poses=poses)
             self.stats["object_poses"] = NormStats.fit(self.arrays.object_poses[train_frames])
+        elif pose_estimator is not None:
+            raise ValueError("policy.pose_estimator needs policy.observation=state")
         if config.object_position_loss_weight > 0:
             self.stats["object_xy"] = NormStats.fit(self.object_xy(train_frames))
         self.sampler = SwitchSampler(

@@ -442,6 +442,40 @@ def train(
     return final
 
 
+def estimated_poses(
+    estimator: str | Path, union: DatasetUnion, cache_dir: Path, progress: bool = True
+) -> np.ndarray:
+    """(N, 7 * objects) poses the estimator reads off every frame of `union`, in its object
+    order: what a state policy trained on them sees in place of the recorded poses."""
+    checkpoint = EstimatorCheckpoint.load(estimator)
+    names = tuple(union.spec.object_names)
+    if tuple(checkpoint.config.object_names) != names:
+        raise ValueError(
+            f"{estimator} estimates {list(checkpoint.config.object_names)}; the datasets "
+            f"record {list(names)}"
+        )
+    reader = PoseReader(checkpoint)
+    config = checkpoint.config
+    frames = open_frame_caches(
+        union.readers, list(config.cameras), config.image_size, cache_dir, progress=progress
+    )
+    states = checkpoint.state_stats.normalize(union.arrays.state)
+    out = np.empty((union.num_frames, POSE_DIM * len(names)), dtype=np.float32)
+    with torch.no_grad():
+        for start in tqdm(
+            range(0, union.num_frames, 512), desc="estimating poses", disable=not progress
+        ):
+            index = np.arange(start, min(start + 512, union.num_frames))
+            predicted = reader.model(
+                torch.from_numpy(frames[index]), torch.from_numpy(states[index])
+            )
+            poses = checkpoint.pose_stats.denormalize(predicted.numpy()).reshape(
+                len(index), -1, POSE_DIM
+            )
+            out[index] = unit_quaternions(poses).reshape(len(index), -1)
+    return out
+
+
 # --- attaching to a state policy --------------------------------------------------------------
 
 

@@ -99,6 +99,28 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
         load_policy(dest, no_cameras, device="cpu")
 
 
+def test_a_state_policy_trains_on_the_estimated_poses(dataset_dir, estimator, tmp_path):
+    from switchvla.data.union import DatasetUnion
+    from switchvla.policy.checkpoint import read_checkpoint
+    from switchvla.policy.pose_estimation import estimated_poses
+
+    union = DatasetUnion.open(str(dataset_dir))
+    poses = estimated_poses(estimator / ESTIMATOR_FILE, union, tmp_path / "cache", progress=False)
+    assert poses.shape == union.arrays.object_poses.shape and np.all(np.isfinite(poses))
+    assert not np.allclose(poses, union.arrays.object_poses, atol=1e-3)
+    extra = ("policy.observation=state", f"policy.pose_estimator={estimator / ESTIMATOR_FILE}")
+    train_policy(command(dataset_dir, tmp_path / "run", 2, *extra))
+    stats = read_checkpoint(tmp_path / "run").stats["object_poses"]
+    fitted = poses.reshape(len(poses), -1)
+    assert np.allclose(stats.mean, fitted.mean(0), atol=0.05)  # of the estimates (train split)
+    assert not np.allclose(stats.mean, union.arrays.object_poses.mean(0), atol=1e-4)
+    with pytest.raises(SystemExit, match=r"needs policy\.observation=state"):
+        train_policy(command(dataset_dir, tmp_path / "rgb", 2, extra[1]))
+    with pytest.raises(SystemExit, match="no such file"):
+        train_policy(command(dataset_dir, tmp_path / "x", 2, extra[0], "policy.pose_estimator=/x"))
+    assert not (tmp_path / "rgb").exists() and not (tmp_path / "x").exists()
+
+
 def test_attaching_to_a_camera_policy_is_refused(dataset_dir, estimator, tmp_path):
     train_policy(command(dataset_dir, tmp_path / "rgb", 2))
     with pytest.raises(ValueError, match="observation 'rgb'"):
