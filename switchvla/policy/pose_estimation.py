@@ -483,6 +483,7 @@ def attach(estimator: Path, policy: Path, dest: Path) -> Path:
     """Copy the state policy's checkpoint folder to `dest` with the estimator beside
     `policy.pt`; refuses a policy that reads images, or one trained on other camera views."""
     from switchvla.policy.checkpoint import read_checkpoint, resolve_checkpoint
+    from switchvla.policy.ship import STATE_OBSERVATION
 
     file = resolve_checkpoint(policy)
     checkpoint = read_checkpoint(file)
@@ -516,6 +517,14 @@ def attach(estimator: Path, policy: Path, dest: Path) -> Path:
     shutil.copy2(estimator, dest / ESTIMATOR_FILE)
     card = dest / "MODEL_CARD.md"
     before = card.read_text() if card.is_file() else ""
+    # The copied card speaks of its source folder and of privileged poses: now of dest's.
+    before = before.replace(f"# `{file.parent.name}`", f"# `{dest.name}`", 1)
+    before = before.replace(f"checkpoints/{file.parent.name} ", f"{dest} ")
+    before = before.replace(f"checkpoints/{file.parent.name}\n", f"{dest}\n")
+    before = before.replace(
+        STATE_OBSERVATION,
+        "object poses read off the camera images by `pose_estimator.pt`, see below",
+    )
     with atomic_path(card) as tmp:
         tmp.write_text(before + estimator_card(reader, file, dest))
     return dest

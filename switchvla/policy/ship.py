@@ -38,6 +38,10 @@ from switchvla.policy.checkpoint import (
 RUN_FILES = ("config.yaml", "metrics.csv", "metrics.png")
 
 
+#: How a card describes the state observation; `pose_estimation.attach` rewrites it.
+STATE_OBSERVATION = "the objects' poses from the simulator, no images: privileged, a diagnostic"
+
+
 def last_metrics(path: Path) -> dict[str, float]:
     with path.open() as file:
         rows = [row for row in csv.DictReader(file) if row.get("eval_behavior_acc") != ""]
@@ -353,7 +357,7 @@ def model_card(run: Path, dest_name: str) -> str:
     observed = (
         f"{', '.join(model.cameras)} at {model.image_size}x{model.image_size}{extras}"
         if model.observation == "rgb"
-        else "the objects' poses from the simulator, no images: privileged, a diagnostic"
+        else STATE_OBSERVATION
     )
     inference = ", ".join(f"{k} {v}" for k, v in checkpoint.inference.items())
     init_from = train.get("init_from")
