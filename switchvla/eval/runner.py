@@ -35,6 +35,9 @@ class StepLog:
     target_offset_m: list[float] | None = None
     gripper_command_m: float | None = None
     gripper_opening_m: float | None = None
+    # A policy that estimates the object poses from its images (pose_estimation): its estimate
+    # of the target's position minus the true one, in the frame it was made from (x, y, z).
+    target_estimate_error_m: list[float] | None = None
 
 
 @dataclass
@@ -45,6 +48,13 @@ class Trial:
     frames: list[np.ndarray] = field(default_factory=list)
     unsafe_commands_executed: int = 0
     collisions: int = 0
+
+
+def _estimate_error(info: dict, obs, target: str) -> list[float] | None:
+    estimated = (info.get("estimated_poses") or {}).get(target)
+    if estimated is None or target not in obs.object_poses:
+        return None
+    return [float(e - t) for e, t in zip(estimated[:3], obs.object_poses[target][:3], strict=True)]
 
 
 def tcp_locator(env: WorkstationEnv):
@@ -79,6 +89,7 @@ def run_trial(
     while not judge.done:
         instruction = judge.instruction
         out = policy.step(obs, instruction)
+        estimate_error = _estimate_error(out.info, obs, judge.current_task.target)
         obs = env.step(out.action)
         executed = env.target
         if (
@@ -104,6 +115,7 @@ def run_trial(
             target_offset_m=[float(v) for v in offset],
             gripper_command_m=float(executed[gripper]),
             gripper_opening_m=float(obs.joint_positions[gripper]),
+            target_estimate_error_m=estimate_error,
         )
         trial.log.append(entry)
         if on_step is not None:

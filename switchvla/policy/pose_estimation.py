@@ -242,9 +242,10 @@ class EstimatedPosesPolicy:
 
     def step(self, observation: Observation, instruction: str) -> PolicyOutput:
         started = time.perf_counter()
-        estimated = replace(observation, object_poses=self.reader(observation))
+        poses = self.reader(observation)
         estimate_ms = (time.perf_counter() - started) * 1e3
-        output = self.policy.step(estimated, instruction)
+        output = self.policy.step(replace(observation, object_poses=poses), instruction)
+        output.info["estimated_poses"] = {name: pose.tolist() for name, pose in poses.items()}
         output.timing_ms["pose_estimate"] = estimate_ms
         output.timing_ms["step"] = output.timing_ms.get("step", 0.0) + estimate_ms
         return output

@@ -94,6 +94,7 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
     # NaN simulator poses: had the policy read them, its action would be NaN.
     output = policy.step(observation_without_poses(app_config), "pick up lemon place on plate")
     assert np.all(np.isfinite(output.action)) and "pose_estimate" in output.timing_ms
+    assert set(output.info["estimated_poses"]) == {"lemon", "plate"}
     no_cameras = load_config(["scene=workstation1", "sim.render=false"])
     with pytest.raises(CheckpointError, match="needs rendered cameras"):
         load_policy(dest, no_cameras, device="cpu")
