@@ -197,6 +197,17 @@ class PoseReader:
         return [c for c in self.config.cameras if c not in available]
 
     @torch.no_grad()
+    def estimate(self, frames: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """(B, cameras, S, S, 3) uint8 frames at the estimator's size and (B, D) joints ->
+        (B, objects, 7) world-frame poses with unit quaternions."""
+        state = self.checkpoint.state_stats.normalize(joints)
+        predicted = self.model(
+            torch.from_numpy(np.ascontiguousarray(frames)).to(self.device),
+            torch.from_numpy(state).to(self.device),
+        )
+        poses = self.checkpoint.pose_stats.denormalize(predicted.cpu().numpy())
+        return unit_quaternions(poses.reshape(len(frames), -1, POSE_DIM))
+
     def __call__(self, observation: Observation) -> dict[str, np.ndarray]:
         missing = self.missing_cameras(list(observation.images))
         if missing:
@@ -206,17 +217,7 @@ class PoseReader:
             )
         size = self.config.image_size
         frames = np.stack([resize_frames(observation.images[c], size) for c in self.config.cameras])
-        state = self.checkpoint.state_stats.normalize(observation.joint_positions)
-        predicted = (
-            self.model(
-                torch.from_numpy(frames[None]).to(self.device),
-                torch.from_numpy(state[None]).to(self.device),
-            )[0]
-            .cpu()
-            .numpy()
-        )
-        poses = self.checkpoint.pose_stats.denormalize(predicted).reshape(-1, POSE_DIM)
-        poses = unit_quaternions(poses)
+        poses = self.estimate(frames[None], np.asarray(observation.joint_positions)[None])[0]
         return {name: poses[k] for k, name in enumerate(self.config.object_names)}
 
 
@@ -460,20 +461,13 @@ def estimated_poses(
     frames = open_frame_caches(
         union.readers, list(config.cameras), config.image_size, cache_dir, progress=progress
     )
-    states = checkpoint.state_stats.normalize(union.arrays.state)
+    joints = union.arrays.state
     out = np.empty((union.num_frames, POSE_DIM * len(names)), dtype=np.float32)
-    with torch.no_grad():
-        for start in tqdm(
-            range(0, union.num_frames, 512), desc="estimating poses", disable=not progress
-        ):
-            index = np.arange(start, min(start + 512, union.num_frames))
-            predicted = reader.model(
-                torch.from_numpy(frames[index]), torch.from_numpy(states[index])
-            )
-            poses = checkpoint.pose_stats.denormalize(predicted.numpy()).reshape(
-                len(index), -1, POSE_DIM
-            )
-            out[index] = unit_quaternions(poses).reshape(len(index), -1)
+    for start in tqdm(
+        range(0, union.num_frames, 512), desc="estimating poses", disable=not progress
+    ):
+        index = np.arange(start, min(start + 512, union.num_frames))
+        out[index] = reader.estimate(frames[index], joints[index]).reshape(len(index), -1)
     return out
 
 
