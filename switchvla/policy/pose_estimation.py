@@ -232,20 +232,37 @@ class EstimatedPosesPolicy:
             )
         self.policy, self.reader = policy, reader
 
+    _OWN = ("policy", "reader")
+
     def __getattr__(self, name: str) -> Any:
-        """Everything else (ensembler, l_pre, c_pre, ...) is the wrapped policy's."""
-        if name == "policy":  # not set yet (copy, unpickling): no recursion
+        """Everything else (ensembler, l_pre, c_pre, predict, ...) is the wrapped policy's."""
+        if name in self._OWN:  # not set yet (copy, unpickling): no recursion
             raise AttributeError(name)
         return getattr(self.policy, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        """... and so is its state: `wrapper.l_pre = x` sets the wrapped policy's."""
+        if name in self._OWN:
+            object.__setattr__(self, name, value)
+        else:
+            setattr(self.policy, name, value)
+
+    def observed(self, observation: Observation) -> Observation:
+        """The observation with the estimator's poses in place of the simulator's."""
+        return replace(observation, object_poses=self.reader(observation))
+
+    def observation_inputs(self, observation: Observation):
+        return self.policy.observation_inputs(self.observed(observation))
 
     def reset(self) -> None:
         self.policy.reset()
 
     def step(self, observation: Observation, instruction: str) -> PolicyOutput:
         started = time.perf_counter()
-        poses = self.reader(observation)
+        estimated = self.observed(observation)
+        poses = estimated.object_poses
         estimate_ms = (time.perf_counter() - started) * 1e3
-        output = self.policy.step(replace(observation, object_poses=poses), instruction)
+        output = self.policy.step(estimated, instruction)
         output.info["estimated_poses"] = {name: pose.tolist() for name, pose in poses.items()}
         output.timing_ms["pose_estimate"] = estimate_ms
         output.timing_ms["step"] = output.timing_ms.get("step", 0.0) + estimate_ms

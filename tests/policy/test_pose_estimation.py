@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+import torch
 
 from switchvla.config import load_config
 from switchvla.policy.checkpoint import CheckpointError
@@ -95,6 +96,10 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
     output = policy.step(observation_without_poses(app_config), "pick up lemon place on plate")
     assert np.all(np.isfinite(output.action)) and "pose_estimate" in output.timing_ms
     assert set(output.info["estimated_poses"]) == {"lemon", "plate"}
+    policy.l_pre = "slide open upper cabinet"  # the wrapped policy's state, as tools set it
+    assert policy.policy.l_pre == "slide open upper cabinet" == policy.l_pre
+    inputs = policy.observation_inputs(observation_without_poses(app_config))
+    assert torch.isfinite(inputs.object_poses).all()
     no_cameras = load_config(["scene=workstation1", "sim.render=false"])
     with pytest.raises(CheckpointError, match="needs rendered cameras"):
         load_policy(dest, no_cameras, device="cpu")
