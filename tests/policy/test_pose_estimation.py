@@ -4,6 +4,7 @@ and the pair acts on the estimates alone (the simulator's poses never reach the 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -25,6 +26,7 @@ from switchvla.policy.pose_estimation import (
 )
 from switchvla.sim.observation import Observation
 from switchvla.train import main as train_policy
+from tests.policy.test_checkpoint import observation
 from tests.policy.test_train import command
 
 SETTINGS = EstimatorTraining(steps=3, batch_size=4, eval_every=2, hidden=16, keypoint_channels=4)
@@ -69,18 +71,9 @@ def test_quaternions_come_out_unit_with_w_non_negative():
 
 
 def observation_without_poses(app_config) -> Observation:
-    rng = np.random.default_rng(0)
-    return Observation(
-        step=0,
-        time_s=0.0,
-        images={
-            c: rng.integers(0, 256, (128, 128, 3), dtype=np.uint8) for c in app_config.sim.cameras
-        },
-        joint_positions=app_config.robot.home_command.copy(),
-        object_poses={"lemon": np.full(7, np.nan), "plate": np.full(7, np.nan)},
-        articulations={},
-        gripper_contacts={},
-    )
+    """Random images, and NaN where the simulator's poses would be."""
+    nan = np.full(7, np.nan)
+    return replace(observation(app_config), object_poses={"lemon": nan, "plate": nan})
 
 
 def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
