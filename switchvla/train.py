@@ -21,7 +21,6 @@ fresh optimizer and step 0, e.g. to train a finished run longer or to fine-tune 
 from __future__ import annotations
 
 import logging
-import math
 import os
 import sys
 import time
@@ -61,6 +60,7 @@ from switchvla.policy.inference import InferenceSettings
 from switchvla.policy.language import InstructionEncoder
 from switchvla.policy.metrics_log import MetricsLog
 from switchvla.policy.modeling_switchvla import SwitchVLAModel, count_parameters
+from switchvla.policy.schedule import cosine_decay
 
 log = logging.getLogger("switchvla.train")
 #: Top-level keys that are not in configs/config.yaml's defaults (added with `+`).
@@ -231,10 +231,7 @@ def learning_rate(settings: TrainSettings, step: int) -> float:
         return settings.lr * (step + 1) / warm
     if settings.lr_schedule == "constant":
         return settings.lr
-    progress = min(1.0, (step - warm) / max(1, settings.steps - warm))
-    return settings.lr_min + 0.5 * (settings.lr - settings.lr_min) * (
-        1 + math.cos(math.pi * progress)
-    )
+    return cosine_decay(settings.lr, settings.lr_min, (step - warm) / max(1, settings.steps - warm))
 
 
 #: What must not change between a run and its resumption (the training budget may).

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import shutil
 import sys
 import time
@@ -46,6 +45,7 @@ from switchvla.policy.interface import PolicyOutput
 from switchvla.policy.keypoints import KeypointEncoder
 from switchvla.policy.modeling_switchvla import POSE_DIM
 from switchvla.policy.normalization import NormStats
+from switchvla.policy.schedule import cosine_decay
 from switchvla.sim.observation import Observation
 
 ESTIMATOR_FILE = "pose_estimator.pt"
@@ -193,9 +193,6 @@ class PoseReader:
         self.device = torch.device(device)
         self.model = checkpoint.build().to(self.device)
 
-    def missing_cameras(self, available: list[str] | tuple[str, ...]) -> list[str]:
-        return [c for c in self.config.cameras if c not in available]
-
     @torch.no_grad()
     def estimate(self, frames: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """(B, cameras, S, S, 3) uint8 frames at the estimator's size and (B, D) joints ->
@@ -209,7 +206,7 @@ class PoseReader:
         return unit_quaternions(poses.reshape(len(frames), -1, POSE_DIM))
 
     def __call__(self, observation: Observation) -> dict[str, np.ndarray]:
-        missing = self.missing_cameras(list(observation.images))
+        missing = [c for c in self.config.cameras if c not in observation.images]
         if missing:
             raise ValueError(
                 f"observation lacks cameras {missing} (has {sorted(observation.images)}); "
@@ -374,9 +371,7 @@ def held_out_report(model: PoseEstimator, data: PoseFrames, limit: int = 4000) -
 
 
 def cosine_lr(step: int, s: EstimatorTraining) -> float:
-    return s.lr_min + 0.5 * (s.lr - s.lr_min) * (
-        1.0 + math.cos(math.pi * min(step, s.steps) / s.steps)
-    )
+    return cosine_decay(s.lr, s.lr_min, step / s.steps)
 
 
 def train(
