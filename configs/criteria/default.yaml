@@ -11,7 +11,7 @@ halt_joint_eps: 0.002       # rad (or m for grippers) per step below which joint
 neglect_s: 25.0             # still before contact this long after the instruction: neglected
 # Switch triggers and the judging of a switch (switchvla.eval.judge).
 early_progress: 0.5         # early switch once the gripper covered this fraction of its way to the target
-mid_displacement: 0.02      # m (or m of door travel) the held target moved: mid switch
+mid_displacement: 0.02      # m a held object rose (picks), or m a door / pushed object travelled: mid switch
 late_hold_frames: 8         # frames the task has been done: late switch
 put_back_tolerance: 0.05    # m: a rolled-back target ends this close to where it was taken
 stage_timeout_s: 45.0       # a stage that does not reach its switch phase (or success) fails

@@ -166,7 +166,7 @@ class ScenarioJudge:
             progress = 1.0 - distance / max(self._start_distance, 1e-6)
             return progress >= self.criteria.early_progress
         if switch.trigger == "mid":
-            return monitor.phase == Phase.IN_CONTACT and self._displacement(obs, monitor) >= (
+            return monitor.phase == Phase.IN_CONTACT and self._mid_progress(obs, monitor) >= (
                 self.criteria.mid_displacement
             )
         return self._success_frames >= self.criteria.late_hold_frames  # late
@@ -198,6 +198,15 @@ class ScenarioJudge:
         if self._monitor.origin is None:
             return None
         return self._displacement(obs, self._monitor)
+
+    @staticmethod
+    def _mid_progress(obs: Observation, monitor: TaskMonitor) -> float:
+        """How far a held target has gone its task's way: a picked object's rise (a finger
+        pushing it aside before the grasp moves it, but does not lift it), a door's or a
+        pushed object's travel."""
+        if monitor.task.kind == "pick_place":
+            return float(obs.object_poses[monitor.task.target][2] - monitor.origin[2])
+        return ScenarioJudge._displacement(obs, monitor)
 
     @staticmethod
     def _displacement(obs: Observation, monitor: TaskMonitor) -> float:

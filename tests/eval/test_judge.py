@@ -210,3 +210,23 @@ def test_filter_interventions_are_counted_per_constraint_kind_and_step():
     )
     # A step with two binding collision rows counts once for "collision".
     assert summary["filter_steps"] == {"acceleration": 1, "collision": 2, "gripper": 1, "steps": 5}
+
+
+def test_a_finger_pushing_the_object_before_the_grasp_does_not_trigger_mid():
+    """Touching and sliding the lemon 4 cm along the table is not holding it: no switch yet."""
+    start, z = np.asarray(LEMON.region.center), H + LEMON.half_height
+    frames = [make_obs(WS1, 0, joints=joints(0))]
+    frames += [
+        make_obs(
+            WS1, k, {"lemon": (*(start + [0.01 * k, 0.0]), z)}, {"right": {"lemon"}}, joints(k)
+        )
+        for k in range(1, 6)
+    ]
+    judge, instructions = run(frames)
+    assert not judge.done
+    assert judge.target_displacement(frames[-1]) >= 0.04
+    assert set(instructions) == {"pick up lemon place on plate"}
+    assert judge.result.stages[0].switch_step is None
+    judge.update(lift_lemon(6)[-1])  # lifted 5 cm while held: now the switch fires
+    assert judge.result.stages[0].switch_step is not None
+    assert judge.instruction == "pick up cookie place on plate"
