@@ -67,6 +67,9 @@ class PoseEstimatorConfig:
     image_size: int = 64
     keypoint_channels: int = 32
     hidden: int = 512
+    #: The head also reads the joints. They place an object in the hand, but near a grasp
+    #: they also let the estimate of a resting object follow the hand (README, "What limits").
+    joints: bool = True
 
     def validate(self) -> None:
         unknown = [c for c in self.cameras if c not in CAMERAS]
@@ -96,7 +99,8 @@ class PoseEstimatorConfig:
 class PoseEstimator(nn.Module):
     """(B, cameras, S, S, 3) uint8 frames and (B, state_dim) normalised joints -> (B, 7 * objects)
     normalised poses. One keypoint CNN serves every camera (its keypoints keep their camera's
-    place in the head's input); the joints tell an object in the hand from one at rest."""
+    place in the head's input); the joints, where `config.joints`, tell an object in the hand
+    from one at rest."""
 
     def __init__(self, config: PoseEstimatorConfig) -> None:
         super().__init__()
@@ -104,7 +108,8 @@ class PoseEstimator(nn.Module):
         self.config = config
         self.pixels = PixelNormalizer()
         self.keypoints = KeypointEncoder(config.keypoint_channels)
-        features = len(config.cameras) * 2 * config.keypoint_channels + config.state_dim
+        features = len(config.cameras) * 2 * config.keypoint_channels
+        features += config.state_dim if config.joints else 0
         outputs = POSE_DIM * len(config.object_names)
         self.head = nn.Sequential(
             nn.Linear(features, config.hidden),
@@ -117,6 +122,8 @@ class PoseEstimator(nn.Module):
     def forward(self, images: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         batch = images.shape[0]
         keypoints = self.keypoints(self.pixels(images)).reshape(batch, -1)
+        if not self.config.joints:
+            return self.head(keypoints)
         return self.head(torch.cat([keypoints, state], dim=-1))
 
 
@@ -282,6 +289,7 @@ class EstimatorTraining:
     eval_every: int = 500
     keypoint_channels: int = 32
     hidden: int = 512
+    joints: bool = True
 
 
 class PoseFrames:
@@ -384,6 +392,7 @@ def train(
         state_dim=data.states.shape[1],
         keypoint_channels=s.keypoint_channels,
         hidden=s.hidden,
+        joints=s.joints,
     )
     torch.manual_seed(s.seed)
     model = PoseEstimator(config)
@@ -547,12 +556,14 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
         for name, row in (reader.report.get("objects") or {}).items()
     )
     command = "python -m switchvla.policy.pose_estimation"
+    joints = " and the joints" if reader.config.joints else " (not the joints)"
+    flags = "" if reader.config.joints else " --no-joints"
     return f"""
 ## Pose estimator (`{ESTIMATOR_FILE}`): this checkpoint reads the cameras
 
 With `{ESTIMATOR_FILE}` beside `policy.pt`, `load_policy` feeds the policy above the object
 poses that `switchvla.policy.pose_estimation.PoseEstimator` reads off the
-{", ".join(reader.config.cameras)} images ({reader.config.image_size} px) and the joints at
+{", ".join(reader.config.cameras)} images ({reader.config.image_size} px){joints} at
 every step; the simulator's poses never reach it. The estimator: a spatial-softmax keypoint
 CNN ({reader.config.keypoint_channels} keypoints per camera) and a 3-layer MLP (width
 {reader.config.hidden}), trained on every frame of {datasets}
@@ -569,7 +580,7 @@ episodes (cm; "mean pose": predicting each object's mean position):
 
 Reproduce:
 
-    {command} train --dataset {datasets} --out OUT --steps {reader.step}
+    {command} train --dataset {datasets} --out OUT --steps {reader.step}{flags}
     {command} attach OUT/{ESTIMATOR_FILE} {policy.parent} {dest}
 """
 
@@ -596,6 +607,12 @@ def main(argv: list[str] | None = None) -> int:
     fit.add_argument("--lr", type=float, default=defaults.lr)
     fit.add_argument("--eval-every", type=int, default=defaults.eval_every)
     fit.add_argument(
+        "--no-joints",
+        dest="joints",
+        action="store_false",
+        help="images only: the estimate of a resting object cannot follow the hand's joints",
+    )
+    fit.add_argument(
         "--cache-dir",
         type=Path,
         default=None,
@@ -621,6 +638,7 @@ def main(argv: list[str] | None = None) -> int:
             batch_size=args.batch_size,
             lr=args.lr,
             eval_every=args.eval_every,
+            joints=args.joints,
         )
         final = train(list(args.dataset), args.out, settings, args.cache_dir)
     except (ValueError, DatasetError, FileNotFoundError) as error:
