@@ -330,6 +330,13 @@ def model_card(run: Path, dest_name: str) -> str:
         "vla_base_contact": "ablation: contact input and head, no behavior head",
         "vla_base": "the standard VLA baseline: current instruction only, forward samples",
     }.get(str(policy.name), str(policy.name))
+    if str(policy.name) != "switchvla" and float(policy.p_cur) < 1.0:
+        # A baseline given the switch samples is not the baseline its name promises.
+        variant = variant.replace(", forward samples", "")
+        variant += (
+            f"; **trained with the forward/rollback/advance sampler (P_cur {policy.p_cur})**, "
+            "unlike the paper's baseline"
+        )
 
     def held(name: str) -> str:
         value = metrics.get(f"eval_{name}")

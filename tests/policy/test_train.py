@@ -203,6 +203,17 @@ def test_table5_variants_train(dataset_dir, tmp_path, policy):
     assert checkpoint.model_config.use_contact is (policy == "vla_base_contact")
 
 
+def test_a_baseline_given_the_switch_samples_says_so_on_its_card(dataset_dir, tmp_path):
+    """vla_base is forward samples only; with `policy.p_cur` < 1 it is another model."""
+    from switchvla.policy.ship import ship
+
+    run = tmp_path / "run"
+    main(command(dataset_dir, run, 1, "policy=vla_base", "policy.p_cur=0.7"))
+    summary = (ship(run, tmp_path / "ship") / "MODEL_CARD.md").read_text().split("\n")[2]
+    assert summary.startswith("the standard VLA baseline: current instruction only;")
+    assert "trained with the forward/rollback/advance sampler (P_cur 0.7)" in summary
+
+
 def test_state_observation_trains_on_object_poses(dataset_dir, tmp_path):
     main(command(dataset_dir, tmp_path / "state", 2, "policy.observation=state"))
     checkpoint = read_checkpoint(tmp_path / "state")
