@@ -2,7 +2,8 @@
 
 Each trial's verdict and step log is written atomically to `<out>/trials/<scenario>/<k>.json`;
 a re-run skips the trials already there, so a killed evaluation resumes. A stored trial run
-with another seed (another `seed_base` or layout rule) is an error, not a silent mix.
+with another seed (another `seed_base` or layout rule) or by another policy (each record
+holds the digest of the checkpoint's files, `policy_identity`) is an error, not a silent mix.
 
 Layouts (the seed of trial k of the i-th of n scenarios): `distinct` gives every trial of a
 suite its own seed, seed_base + k * n + i, so a pairwise suite with one trial per pair still
@@ -13,6 +14,7 @@ the figures published before `distinct` existed). A scenario file's own `seed` s
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing as mp
 import re
@@ -49,6 +51,22 @@ def trial_seed(
     if layouts == "shared":
         return seed_base + trial
     return seed_base + trial * count + index
+
+
+def policy_identity(spec: str) -> str:
+    """`scripted`, or a digest of the checkpoint's policy file and the pose estimator beside
+    it: what a stored trial was run with, whatever the folder is called now."""
+    if spec == "scripted":
+        return "scripted"
+    from switchvla.policy.checkpoint import resolve_checkpoint
+    from switchvla.policy.pose_estimation import estimator_beside
+
+    file = resolve_checkpoint(spec)
+    digest = hashlib.sha256()
+    for part in (file, estimator_beside(file)):
+        if part is not None:
+            digest.update(Path(part).read_bytes())
+    return f"sha256:{digest.hexdigest()[:16]}"
 
 
 def make_policy(spec: str, env, config: AppConfig, seed: int):
@@ -136,6 +154,7 @@ def run_trials(
         raise ValueError(f"layouts {layouts!r} invalid; valid: {list(LAYOUTS)}")
     records: list[dict] = []
     jobs = []
+    identity = policy_identity(policy_spec)
     for i, scenario in enumerate(scenarios):
         for k in range(trials):
             seed = trial_seed(scenario, i, len(scenarios), k, seed_base, layouts)
@@ -151,6 +170,11 @@ def run_trials(
                             f"{path} was run with seed {record.get('seed')}, this evaluation "
                             f"gives that trial seed {seed} (another seed base or layouts): "
                             "use another output folder"
+                        )
+                    if record.setdefault("policy", identity) != identity:
+                        raise ResumeMismatch(
+                            f"{path} was run by policy {record['policy']}, not by "
+                            f"{policy_spec} ({identity}): use another output folder"
                         )
                     records.append(record)
                     continue
@@ -172,6 +196,7 @@ def run_trials(
         if frames is not None and on_frames is not None:
             on_frames(record, frames)
         scenario = next(s for s in scenarios if s.name == record["scenario"])
+        record["policy"] = identity
         write_json(trial_path(out, scenario, record["trial"]), record)
         records.append(record)
         progress.update(1)

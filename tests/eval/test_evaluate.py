@@ -37,3 +37,30 @@ def test_a_stored_trial_of_another_seed_rule_is_refused(tmp_path):
         run_trials([], "scripted", SUITE, 1, tmp_path, layouts="distinct")
     with pytest.raises(ValueError, match="layouts 'mixed' invalid"):
         run_trials([], "scripted", SUITE, 1, tmp_path, layouts="mixed")
+
+
+def test_a_stored_trial_of_another_policy_is_refused(tmp_path):
+    """Same seeds, another checkpoint (or the same folder name over new weights): refused."""
+    write_json(
+        trial_path(tmp_path, SUITE[0], 0),
+        {"scenario": "s0", "trial": 0, "seed": 1000, "policy": "sha256:0123456789abcdef"},
+    )
+    with pytest.raises(
+        ResumeMismatch, match=r"s0/000.json was run by policy sha256:0123.*scripted"
+    ):
+        run_trials([], "scripted", SUITE, 1, tmp_path, layouts="distinct")
+
+
+def test_the_policy_identity_is_the_checkpoints_files_not_its_folder_name(tmp_path):
+    from switchvla.eval.evaluate import policy_identity
+
+    first, second = tmp_path / "a", tmp_path / "b"
+    for folder, content in ((first, b"weights"), (second, b"other weights")):
+        folder.mkdir()
+        (folder / "policy.pt").write_bytes(content)
+    assert policy_identity("scripted") == "scripted"
+    assert policy_identity(str(first)) != policy_identity(str(second))
+    before = policy_identity(str(first))
+    (first / "pose_estimator.pt").write_bytes(b"an estimator")  # attached: another policy
+    assert policy_identity(str(first)) != before
+    assert policy_identity(str(first / "policy.pt")) == policy_identity(str(first))
