@@ -330,7 +330,7 @@ def model_card(run: Path, dest_name: str) -> str:
         "vla_base_contact": "ablation: contact input and head, no behavior head",
         "vla_base": "the standard VLA baseline: current instruction only, forward samples",
     }.get(str(policy.name), str(policy.name))
-    if str(policy.name) != "switchvla" and float(policy.p_cur) < 1.0:
+    if str(policy.name) == "vla_base" and float(policy.p_cur) < 1.0:
         # A baseline given the switch samples is not the baseline its name promises.
         variant = variant.replace(", forward samples", "")
         variant += (
