@@ -122,6 +122,11 @@ class RobotKinematics:
         self.forward(command)
         return self.frame_pose(self.hand_frames[arm_index])
 
+    def tcp_pose(self, command: np.ndarray, arm_index: int) -> np.ndarray:
+        """4x4 world pose of an arm's tool centre point at `command`."""
+        self.forward(command)
+        return self.frame_pose(self.tcp_frames[arm_index])
+
     # --- collision geometry ------------------------------------------------------------------
     def _build_geometry(self) -> pin.GeometryModel:
         geometry = pin.GeometryModel()

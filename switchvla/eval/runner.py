@@ -62,9 +62,7 @@ def tcp_locator(env: WorkstationEnv):
     kinematics = env.kinematics
 
     def locate(obs, arm: str) -> np.ndarray:
-        index = env.robot.arm_index(arm)
-        kinematics.forward(obs.joint_positions)
-        return kinematics.frame_pose(kinematics.tcp_frames[index])[:3, 3]
+        return kinematics.tcp_pose(obs.joint_positions, env.robot.arm_index(arm))[:3, 3]
 
     return locate
 

@@ -22,5 +22,4 @@ class PlacoArmSolver:
         return result.command, result.success
 
     def tcp_pose(self, command: np.ndarray, arm_index: int) -> np.ndarray:
-        self.kinematics.forward(command)
-        return self.kinematics.frame_pose(self.kinematics.tcp_frames[arm_index])
+        return self.kinematics.tcp_pose(command, arm_index)

@@ -52,8 +52,7 @@ class HandFollowProbe:
         self.task_names = {task.instruction: task.name for task in config.tasks}
 
     def tcp(self, joints: np.ndarray, arm: int) -> np.ndarray:
-        self.kinematics.forward(np.asarray(joints, dtype=float))
-        return self.kinematics.frame_pose(self.kinematics.tcp_frames[arm])[:3, 3]
+        return self.kinematics.tcp_pose(np.asarray(joints, dtype=float), arm)[:3, 3]
 
     def _frames(self, union: DatasetUnion) -> list[tuple[int, int, int, float]]:
         """(frame, object index, arm index, TCP distance) of resting targets near the TCP."""

@@ -83,8 +83,7 @@ class TcpProbe:
         self.kinematics = RobotKinematics(config.robot, scene.world_from_table, scene.obstacles())
 
     def tcp(self, command: np.ndarray, arm: int) -> np.ndarray:
-        self.kinematics.forward(np.asarray(command, dtype=float))
-        return self.kinematics.frame_pose(self.kinematics.tcp_frames[arm])[:3, 3]
+        return self.kinematics.tcp_pose(np.asarray(command, dtype=float), arm)[:3, 3]
 
     def _rivals(self, task: TaskSpec) -> list[TaskSpec]:
         return [t for t in self.config.tasks if t.arm == task.arm and t.name != task.name]

@@ -328,13 +328,14 @@ def model_card(run: Path, dest_name: str) -> str:
         "switchvla": "SwitchVLA: previous + current instruction and previous contact in; "
         "contact and behavior heads; trained with the forward/rollback/advance sampler",
         "vla_base_contact": "ablation: contact input and head, no behavior head",
-        "vla_base": "the standard VLA baseline: current instruction only, forward samples",
+        "vla_base": "the standard VLA baseline: current instruction only",
     }.get(str(policy.name), str(policy.name))
-    if str(policy.name) == "vla_base" and float(policy.p_cur) < 1.0:
+    if str(policy.name) == "vla_base":
         # A baseline given the switch samples is not the baseline its name promises.
-        variant = variant.replace(", forward samples", "")
         variant += (
-            f"; **trained with the forward/rollback/advance sampler (P_cur {policy.p_cur})**, "
+            ", forward samples"
+            if float(policy.p_cur) >= 1.0
+            else f"; **trained with the forward/rollback/advance sampler (P_cur {policy.p_cur})**, "
             "unlike the paper's baseline"
         )
 
