@@ -290,6 +290,9 @@ class EstimatorTraining:
     keypoint_channels: int = 32
     hidden: int = 512
     joints: bool = True
+    #: Side of the square frames the estimator reads, px (the cameras render 128): a 1.4 m
+    #: table across 64 px is 2.2 cm a pixel, about the error that fails a pick.
+    image_size: int = 64
 
 
 class PoseFrames:
@@ -386,10 +389,11 @@ def train(
     dataset: list[str], out: Path, s: EstimatorTraining, cache_dir: Path | None = None
 ) -> EstimatorCheckpoint:
     """Train (or resume) the estimator into `out`; returns the final checkpoint."""
-    data = PoseFrames(dataset, cache_dir or out / "cache", CAMERAS, 64, s)
+    data = PoseFrames(dataset, cache_dir or out / "cache", CAMERAS, s.image_size, s)
     config = PoseEstimatorConfig(
         object_names=data.objects,
         state_dim=data.states.shape[1],
+        image_size=s.image_size,
         keypoint_channels=s.keypoint_channels,
         hidden=s.hidden,
         joints=s.joints,
@@ -607,6 +611,12 @@ def main(argv: list[str] | None = None) -> int:
     fit.add_argument("--lr", type=float, default=defaults.lr)
     fit.add_argument("--eval-every", type=int, default=defaults.eval_every)
     fit.add_argument(
+        "--image-size",
+        type=int,
+        default=defaults.image_size,
+        help="px side of the frames it reads (the cameras render 128; 64 by default)",
+    )
+    fit.add_argument(
         "--no-joints",
         dest="joints",
         action="store_false",
@@ -629,8 +639,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "attach":
             print(attach(args.estimator, args.policy, args.dest))
             return 0
-        if min(args.steps, args.batch_size, args.eval_every) < 1 or args.lr <= 0:
-            parser.error("--steps, --batch-size and --eval-every must be >= 1, --lr > 0")
+        if min(args.steps, args.batch_size, args.eval_every, args.image_size) < 1 or args.lr <= 0:
+            parser.error(
+                "--steps, --batch-size, --eval-every and --image-size must be >= 1, --lr > 0"
+            )
         torch.set_num_threads(args.threads)
         settings = replace(
             defaults,
@@ -639,6 +651,7 @@ def main(argv: list[str] | None = None) -> int:
             lr=args.lr,
             eval_every=args.eval_every,
             joints=args.joints,
+            image_size=args.image_size,
         )
         final = train(list(args.dataset), args.out, settings, args.cache_dir)
     except (ValueError, DatasetError, FileNotFoundError) as error:

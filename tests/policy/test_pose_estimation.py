@@ -19,6 +19,7 @@ from switchvla.policy.pose_estimation import (
     EstimatedPosesPolicy,
     EstimatorCheckpoint,
     EstimatorTraining,
+    PoseReader,
     attach,
     main,
     train,
@@ -130,8 +131,21 @@ def test_attaching_to_a_camera_policy_is_refused(dataset_dir, estimator, tmp_pat
         )
 
 
+def test_an_estimator_trained_at_another_size_reads_its_frames_at_that_size(dataset_dir, tmp_path):
+    settings = EstimatorTraining(**{**SETTINGS.__dict__, "steps": 1, "image_size": 48})
+    final = train([str(dataset_dir)], tmp_path / "e48", settings)
+    assert final.config.image_size == 48
+    assert any(p.name.startswith("frames_48px") for p in (tmp_path / "e48").rglob("*"))
+    reader = PoseReader(EstimatorCheckpoint.load(tmp_path / "e48" / ESTIMATOR_FILE))
+    poses = reader(observation(load_config(["scene=workstation1"])))  # 128 px renders in
+    assert set(poses) == {"lemon", "plate"}
+    assert all(np.all(np.isfinite(p)) for p in poses.values())
+
+
 def test_bad_arguments_are_refused(tmp_path):
     with pytest.raises(SystemExit):
         main(["train", "--dataset", "d", "--out", str(tmp_path), "--steps", "0"])
+    with pytest.raises(SystemExit):
+        main(["train", "--dataset", "d", "--out", str(tmp_path), "--image-size", "0"])
     with pytest.raises(SystemExit, match=r"^error: "):
         main(["train", "--dataset", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
