@@ -9,13 +9,11 @@ A chunk predicted at step p covers steps p .. p + horizon - 1. If a step is cove
 (predictions further apart than the horizon), the last chunk's final action is held rather
 than inventing motion.
 
-`latest` dimensions (the grippers) blend only the predictions made in the last
-`latest_horizon` steps (1: the newest alone, `inference.ensemble_gripper: false`; N:
-`inference.gripper_ensemble_horizon`): closing a gripper is a decision made on arrival, and
+`latest` dimensions (the grippers, `inference.ensemble_gripper: false`) take the newest
+prediction instead of the blend: closing a gripper is a decision made on arrival, and
 blending chunks that planned it for different arrival times turns it into a ramp that starts
 with the earliest plan (measured on a coke-bottle pick: the fingers narrowed from 0.039 to
-0.018 m over 30 steps while the hand was still held above the bottle) and can end after the
-lift has begun; the newest chunk alone flickers.
+0.018 m over 30 steps while the hand was still held above the bottle).
 """
 
 from __future__ import annotations
@@ -37,22 +35,11 @@ def ensemble_weights(count: int, m: float) -> np.ndarray:
 class TemporalEnsembler:
     """Stores recent chunks by the step they were predicted at and blends them per step."""
 
-    def __init__(
-        self,
-        horizon: int = 30,
-        m: float = 0.01,
-        latest: Sequence[int] = (),
-        latest_horizon: int = 1,
-    ) -> None:
+    def __init__(self, horizon: int = 30, m: float = 0.01, latest: Sequence[int] = ()) -> None:
         if horizon < 1:
             raise ValueError(f"ensemble horizon must be at least 1, got {horizon}")
-        if not 1 <= latest_horizon <= horizon:
-            raise ValueError(
-                f"latest_horizon must be in [1, {horizon}] (the horizon), got {latest_horizon}"
-            )
         self.horizon, self.m = int(horizon), float(m)
         self.latest = [int(i) for i in latest]
-        self.latest_horizon = int(latest_horizon)
         self._chunks: deque[tuple[int, np.ndarray]] = deque()
         self._last: np.ndarray | None = None
 
@@ -83,12 +70,10 @@ class TemporalEnsembler:
             if self._last is None:
                 raise RuntimeError("no chunk has been predicted yet")
             return self._last.copy()
-        covering = [(start, chunk) for start, chunk in self._chunks if step >= start]
-        predictions = np.stack([chunk[step - start] for start, chunk in covering])
+        predictions = np.stack(
+            [chunk[step - start] for start, chunk in self._chunks if step >= start]
+        )
         action = ensemble_weights(len(predictions), self.m) @ predictions
         if self.latest:
-            recent = [step - start < self.latest_horizon for start, _ in covering]
-            recent[-1] = True  # the newest always counts, however old
-            chosen = predictions[np.flatnonzero(recent)][:, self.latest]
-            action[self.latest] = ensemble_weights(len(chosen), self.m) @ chosen
+            action[self.latest] = predictions[-1, self.latest]
         return action

@@ -21,8 +21,7 @@ prediction. Each `step(observation, instruction)`:
    because the robot is still in the old task's state until the rollback ends.
 5. The returned action is the ensemble (weights exp(-m i), i = 0 oldest) of the first
    `ensemble_horizon` actions of the overlapping chunks: absolute joint targets, denormalised.
-   With `ensemble_gripper: false` the gripper commands are the newest chunk's instead; with
-   `gripper_ensemble_horizon: N` they blend only the chunks predicted in the last N steps.
+   With `ensemble_gripper: false` the gripper commands are the newest chunk's instead.
 
 Without a behavior head the reported behavior is the one the conditions imply (forward when
 l_pre = l_cur, else rollback in contact and advance out of it).
@@ -63,8 +62,6 @@ class InferenceSettings:
     on_new_instruction: str = "drop"
     settle_on_advance: bool = True  # the paper: l_pre <- l_cur as soon as advance is predicted
     ensemble_gripper: bool = True  # False: the grippers follow the newest chunk (ensembling.py)
-    #: >0: the grippers blend only the chunks predicted in the last N steps (ensembling.py)
-    gripper_ensemble_horizon: int = 0
     torch_threads: int = 0  # >0: torch.set_num_threads at construction (0: leave as is)
     seed: int = 0  # of the flow noise; reset() restarts it
 
@@ -98,17 +95,6 @@ class InferenceSettings:
                 raise ValueError(f"inference.{name} must be at least 1")
         if not 0.0 < self.contact_threshold < 1.0:
             raise ValueError("inference.contact_threshold must be in (0, 1)")
-        if not 0 <= self.gripper_ensemble_horizon <= self.ensemble_horizon:
-            raise ValueError(
-                "inference.gripper_ensemble_horizon must be in [0, ensemble_horizon] (0: the "
-                f"same blend as the joints); got {self.gripper_ensemble_horizon} with horizon "
-                f"{self.ensemble_horizon}"
-            )
-        if not self.ensemble_gripper and self.gripper_ensemble_horizon:
-            raise ValueError(
-                "inference.ensemble_gripper false and gripper_ensemble_horizon > 0 contradict: "
-                "set one"
-            )
 
 
 @dataclass
@@ -137,14 +123,8 @@ class SwitchVLAPolicy:
         takes from the newest chunk (required then)."""
         self.settings = settings or InferenceSettings()
         self.settings.validate()
-        own_gripper_blend = (
-            not self.settings.ensemble_gripper or self.settings.gripper_ensemble_horizon > 0
-        )
-        if own_gripper_blend and not gripper_dims:
-            raise ValueError(
-                "inference.ensemble_gripper false or gripper_ensemble_horizon > 0 needs the "
-                "policy's gripper_dims"
-            )
+        if not self.settings.ensemble_gripper and not gripper_dims:
+            raise ValueError("inference.ensemble_gripper false needs the policy's gripper_dims")
         if self.settings.torch_threads > 0:
             torch.set_num_threads(self.settings.torch_threads)
         self.device = torch.device(device)
@@ -162,8 +142,7 @@ class SwitchVLAPolicy:
         self.ensembler = TemporalEnsembler(
             self.settings.ensemble_horizon,
             self.settings.ensemble_m,
-            latest=gripper_dims if own_gripper_blend else (),
-            latest_horizon=self.settings.gripper_ensemble_horizon or 1,
+            latest=() if self.settings.ensemble_gripper else gripper_dims,
         )
         self.reset()
 

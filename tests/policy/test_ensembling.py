@@ -55,17 +55,3 @@ def test_latest_dimensions_follow_the_newest_chunk_and_the_rest_blend():
     blended.add(0, np.array([[0.0, 0.04]] * 4))
     blended.add(1, np.array([[2.0, 0.0]] * 4))
     np.testing.assert_allclose(blended.action(1), [1.0, 0.02])
-
-
-def test_a_short_latest_horizon_blends_only_the_recent_chunks_on_those_dimensions():
-    """Gripper commands from chunks older than `latest_horizon` steps no longer hold it open."""
-    ensembler = TemporalEnsembler(horizon=6, m=0.0, latest=[1], latest_horizon=2)
-    ensembler.add(0, np.array([[0.0, 0.04]] * 6))  # planned far away: open
-    ensembler.add(2, np.array([[1.0, 0.04]] * 6))
-    ensembler.add(4, np.array([[2.0, 0.0]] * 6))  # on arrival: close
-    np.testing.assert_allclose(ensembler.action(4), [1.0, 0.0])  # joints: all three
-    np.testing.assert_allclose(ensembler.action(5), [1.0, 0.0])  # gripper: the step-4 chunk
-    ensembler.add(7, np.array([[3.0, 0.02]] * 6))
-    np.testing.assert_allclose(ensembler.action(8), [2.5, 0.02])  # gripper: step 7's alone
-    with pytest.raises(ValueError, match=r"latest_horizon must be in \[1, 6\]"):
-        TemporalEnsembler(horizon=6, latest=[1], latest_horizon=7)

@@ -174,17 +174,11 @@ def test_settings_are_checked():
         InferenceSettings.from_dict({"replan_every": 31})
     with pytest.raises(ValueError, match="unknown inference settings"):
         InferenceSettings.from_dict({"horizon": 3})
-    with pytest.raises(ValueError, match=r"gripper_ensemble_horizon must be in \[0, ens"):
-        InferenceSettings.from_dict({"gripper_ensemble_horizon": 31})
-    with pytest.raises(ValueError, match="contradict"):
-        InferenceSettings.from_dict({"gripper_ensemble_horizon": 8, "ensemble_gripper": False})
 
 
 def test_unensembled_grippers_need_the_gripper_entries(make_policy, tiny_config):
     with pytest.raises(ValueError, match="gripper_dims"):
         make_policy(ensemble_gripper=False)
-    with pytest.raises(ValueError, match="gripper_dims"):
-        make_policy(gripper_ensemble_horizon=8)
     assert InferenceSettings.from_dict({"ensemble_gripper": False}).ensemble_gripper is False
 
 
