@@ -324,12 +324,14 @@ policy:
   name: switchvla
   model: cpu
   model_overrides: {}
-  observation: rgb
+  observation: state
+  pose_estimator: null
+  relative_actions: false
   pretrained_path: null
   use_previous_instruction: true
   use_contact: true
   use_behavior: true
-  p_cur: 0.5
+  p_cur: 0.7
   rest_tolerance: 0.05
   c_pre_window: 4
   c_pre_flip: 0.1
@@ -337,6 +339,7 @@ policy:
     action: 1.0
     contact: 0.01
     behavior: 0.0001
+    object_position: 0.0
   inference:
     ensemble_horizon: 30
     ensemble_m: 0.01
@@ -344,13 +347,14 @@ policy:
     num_steps: 10
     settle_steps: 30
     settle_on_advance: true
+    ensemble_gripper: true
     contact_threshold: 0.5
     on_new_instruction: drop
     torch_threads: 1
     seed: 0
 train:
   name: cpu_full
-  steps: 5000
+  steps: 8000
   batch_size: 32
   lr: 0.001
   weight_decay: 0.0001
@@ -358,16 +362,21 @@ train:
   - 0.9
   - 0.95
   warmup_steps: 5
+  lr_schedule: cosine
+  lr_min: 1.0e-05
   grad_clip: 1.0
   ema_decay: 0.995
   bf16: false
   device: auto
-  threads: 2
+  threads: 1
   seed: 0
   holdout_fraction: 0.2
   split_seed: 0
   eval_every: 250
   eval_samples: 256
   checkpoint_every: 100
-  run_dir: outputs/train/workstation2-switchvla-dart
-dataset: data/ws2-dart
+  run_dir: outputs/train/workstation2-switchvla-state-12k-cos
+  init_from: outputs/train/workstation2-switchvla-state
+dataset:
+- data/ws2-dart-tilt
+- data/ws2-dart-tilt-pre
