@@ -562,6 +562,8 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
     command = "python -m switchvla.policy.pose_estimation"
     joints = " and the joints" if reader.config.joints else " (not the joints)"
     flags = "" if reader.config.joints else " --no-joints"
+    if reader.config.image_size != EstimatorTraining.image_size:
+        flags += f" --image-size {reader.config.image_size}"
     return f"""
 ## Pose estimator (`{ESTIMATOR_FILE}`): this checkpoint reads the cameras
 

@@ -21,6 +21,7 @@ from switchvla.policy.pose_estimation import (
     EstimatorTraining,
     PoseReader,
     attach,
+    estimator_card,
     main,
     train,
     unit_quaternions,
@@ -140,6 +141,12 @@ def test_an_estimator_trained_at_another_size_reads_its_frames_at_that_size(data
     poses = reader(observation(load_config(["scene=workstation1"])))  # 128 px renders in
     assert set(poses) == {"lemon", "plate"}
     assert all(np.all(np.isfinite(p)) for p in poses.values())
+    card = estimator_card(
+        EstimatorCheckpoint.load(tmp_path / "e48" / ESTIMATOR_FILE),
+        tmp_path / "p" / "policy.pt",
+        tmp_path / "c",
+    )
+    assert "--image-size 48" in card and "(48 px)" in card
 
 
 def test_bad_arguments_are_refused(tmp_path):
