@@ -75,3 +75,23 @@ def test_missing_or_broken_files(tmp_path):
         load_scenario_file(broken, WS1.tasks)
     with pytest.raises(ValueError, match="unknown suite 'random'"):
         builtin_suite("random", "workstation1", WS1.tasks)
+
+
+@pytest.mark.parametrize(
+    ("file", "scene"),
+    [
+        ("workstation1-demo.yaml", "workstation1"),
+        ("workstation2-demo.yaml", "workstation2"),
+        ("workstation2-sandwich.yaml", "workstation2"),
+        ("example-paraphrase.yaml", "workstation1"),
+    ],
+)
+def test_the_shipped_scenario_files_parse_on_their_scene(file, scene):
+    """The README's commands run these files: each names tasks of its own scene."""
+    from pathlib import Path
+
+    tasks = load_config([f"scene={scene}"]).tasks
+    scenario = load_scenario_file(Path(__file__).parents[2] / "configs" / "scenarios" / file, tasks)
+    resolved = scenario.resolve(tasks)  # ids and names both resolve to the scene's tasks
+    assert resolved and all(task in tasks for task in resolved)
+    assert len(scenario.switches) == len(scenario.tasks) - 1
