@@ -18,7 +18,9 @@ pretrained_path: null
 use_previous_instruction: true
 use_contact: true
 use_behavior: true
-# Probability of a forward sample; the rest are rollback (in contact) or advance (not).
+# Probability of a forward sample; the rest are rollback (in contact) or advance (not). With
+# a fixed budget every switch sample is a forward sample less: the shipped checkpoints were
+# trained with 0.7 (workstation1) and 0.95 (workstation2, where 0.7 cost the sandwich grasp).
 p_cur: 0.5
 # Episode frames after the robot is back within this of its start pose are not sampled
 # (null: all frames): at home, 'done, stay' and 'start, go' differ only by a few pixels.
