@@ -331,7 +331,7 @@ policy:
   use_previous_instruction: true
   use_contact: true
   use_behavior: false
-  p_cur: 0.7
+  p_cur: 0.95
   rest_tolerance: 0.05
   c_pre_window: 4
   c_pre_flip: 0.1
@@ -375,8 +375,8 @@ train:
   eval_every: 250
   eval_samples: 256
   checkpoint_every: 100
-  run_dir: outputs/train/workstation2-vla_base_contact-state-12k-cos
-  init_from: outputs/train/workstation2-vla_base_contact-state
+  run_dir: outputs/train/workstation2-vla_base_contact-state-pc0.95-12k-cos
+  init_from: outputs/train/workstation2-vla_base_contact-state-pc0.95
 dataset:
 - data/ws2-dart-tilt
 - data/ws2-dart-tilt-pre
