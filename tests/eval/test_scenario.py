@@ -1,5 +1,7 @@
 """Scenario files and built-in suites: parsing, and errors that name the field."""
 
+from pathlib import Path
+
 import pytest
 
 from switchvla.config import load_config
@@ -88,8 +90,6 @@ def test_missing_or_broken_files(tmp_path):
 )
 def test_the_shipped_scenario_files_parse_on_their_scene(file, scene):
     """The README's commands run these files: each names tasks of its own scene."""
-    from pathlib import Path
-
     tasks = load_config([f"scene={scene}"]).tasks
     scenario = load_scenario_file(Path(__file__).parents[2] / "configs" / "scenarios" / file, tasks)
     resolved = scenario.resolve(tasks)  # ids and names both resolve to the scene's tasks
