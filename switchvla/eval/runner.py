@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from robots.transforms import quaternion_yaw
 from switchvla.config import AppConfig
 from switchvla.eval.judge import ScenarioJudge, TrialResult
 from switchvla.eval.scenario import Scenario
@@ -38,6 +39,9 @@ class StepLog:
     # A policy that estimates the object poses from its images (pose_estimation): its estimate
     # of the target's position minus the true one, in the frame it was made from (x, y, z).
     target_estimate_error_m: list[float] | None = None
+    # ... and of its yaw (rad, wrapped to [-pi, pi)): across the fingers a box 6 cm wide and
+    # 11 cm long takes 8 cm at 0.2 rad off, the whole opening.
+    target_estimate_yaw_error_rad: float | None = None
 
 
 @dataclass
@@ -50,11 +54,15 @@ class Trial:
     collisions: int = 0
 
 
-def _estimate_error(info: dict, obs, target: str) -> list[float] | None:
+def _estimate_error(info: dict, obs, target: str) -> tuple[list[float] | None, float | None]:
+    """The estimated target pose minus the true one: position (m) and yaw (rad)."""
     estimated = (info.get("estimated_poses") or {}).get(target)
     if estimated is None or target not in obs.object_poses:
-        return None
-    return [float(e - t) for e, t in zip(estimated[:3], obs.object_poses[target][:3], strict=True)]
+        return None, None
+    true = obs.object_poses[target]
+    position = [float(e - t) for e, t in zip(estimated[:3], true[:3], strict=True)]
+    turn = quaternion_yaw(np.asarray(estimated[3:7])) - quaternion_yaw(np.asarray(true[3:7]))
+    return position, float(np.angle(np.exp(1j * turn)))
 
 
 def tcp_locator(env: WorkstationEnv):
@@ -87,7 +95,7 @@ def run_trial(
     while not judge.done:
         instruction = judge.instruction
         out = policy.step(obs, instruction)
-        estimate_error = _estimate_error(out.info, obs, judge.current_task.target)
+        estimate_error, yaw_error = _estimate_error(out.info, obs, judge.current_task.target)
         obs = env.step(out.action)
         executed = env.target
         if (
@@ -114,6 +122,7 @@ def run_trial(
             gripper_command_m=float(executed[gripper]),
             gripper_opening_m=float(obs.joint_positions[gripper]),
             target_estimate_error_m=estimate_error,
+            target_estimate_yaw_error_rad=yaw_error,
         )
         trial.log.append(entry)
         if on_step is not None:

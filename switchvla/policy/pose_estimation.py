@@ -52,9 +52,6 @@ ESTIMATOR_FILE = "pose_estimator.pt"
 #: Floors of the target stds, per pose entry: a plate that never tilts must not turn a
 #: 0.1 degree wobble into a unit of loss (positions in m, quaternion components).
 POSITION_STD_FLOOR, QUATERNION_STD_FLOOR = 5e-3, 5e-2
-#: Loss weight of the quaternion entries against the positions': only the cookie's yaw steers
-#: a grasp, the lemon's is not visible, and a 2 cm position error is what fails a pick.
-QUATERNION_WEIGHT = 0.1
 RESUME_FILE = "estimator_last.pt"
 FORMAT = "switchvla-pose-estimator"
 
@@ -293,6 +290,9 @@ class EstimatorTraining:
     #: Side of the square frames the estimator reads, px (the cameras render 128): a 1.4 m
     #: table across 64 px is 2.2 cm a pixel, about the error that fails a pick.
     image_size: int = 64
+    #: Loss weight of the quaternion entries against the positions'. The yaw of a box steers
+    #: its grasp: 0.2 rad off, the tissue (5.6 x 11 cm) fills the 8 cm between open fingers.
+    quaternion_weight: float = 0.1
 
 
 class PoseFrames:
@@ -333,7 +333,7 @@ class PoseFrames:
         self.pose_stats = NormStats.fit(
             self.poses[self.train], floor=np.tile(per_pose, len(self.objects))
         )
-        weight = np.array([1.0] * 3 + [QUATERNION_WEIGHT] * 4, dtype=np.float32)
+        weight = np.array([1.0] * 3 + [s.quaternion_weight] * 4, dtype=np.float32)
         self.loss_weight = torch.from_numpy(np.tile(weight, len(self.objects)))
         self.states = self.state_stats.normalize(arrays.state)
         self.targets = self.pose_stats.normalize(self.poses)
@@ -457,9 +457,10 @@ def train(
             report = held_out_report(model, data)
             history.append({"step": done, "loss": float(loss.item()), **report})
             worst = max(v["position_rmse_cm"] for v in report["objects"].values())
+            turn = max(v["yaw_rmse_deg"] for v in report["objects"].values())
             bar.write(
                 f"step {done}: held-out normalised mse {report['normalised_mse']:.4f}, "
-                f"worst object position rmse {worst:.2f} cm"
+                f"worst object position rmse {worst:.2f} cm, worst yaw rmse {turn:.1f} deg"
             )
             checkpoint(done, report, with_training=True).save(resume)
     final = checkpoint(s.steps, history[-1] if history else held_out_report(model, data), False)
@@ -556,7 +557,8 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
     datasets = " ".join(reader.provenance.get("datasets") or [])
     rows = "\n".join(
         f"| {name} | {row['position_rmse_cm']:.2f} | {row['position_median_cm']:.2f} | "
-        f"{row['position_p95_cm']:.2f} | {row['spread_rmse_cm']:.2f} |"
+        f"{row['position_p95_cm']:.2f} | {row['spread_rmse_cm']:.2f} | "
+        f"{row.get('yaw_rmse_deg', float('nan')):.1f} |"
         for name, row in (reader.report.get("objects") or {}).items()
     )
     command = "python -m switchvla.policy.pose_estimation"
@@ -564,6 +566,9 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
     flags = "" if reader.config.joints else " --no-joints"
     if reader.config.image_size != EstimatorTraining.image_size:
         flags += f" --image-size {reader.config.image_size}"
+    weight = s.get("quaternion_weight", EstimatorTraining.quaternion_weight)
+    if weight != EstimatorTraining.quaternion_weight:
+        flags += f" --quaternion-weight {weight}"
     return f"""
 ## Pose estimator (`{ESTIMATOR_FILE}`): this checkpoint reads the cameras
 
@@ -577,11 +582,12 @@ CNN ({reader.config.keypoint_channels} keypoints per camera) and a 3-layer MLP (
 batch {s.get("batch_size", "?")}, lr {s.get("lr", "?")} with a cosine decay to
 {s.get("lr_min", "?")}, supervised by the poses the simulator recorded.
 
-Held-out position error on {reader.report.get("held_out_frames", "?")} frames of held-out
-episodes (cm; "mean pose": predicting each object's mean position):
+Held-out error on {reader.report.get("held_out_frames", "?")} frames of held-out
+episodes (position in cm; "mean pose": predicting each object's mean position; yaw RMSE in
+degrees, orientation loss weight {weight} against the positions'):
 
-| object | RMSE | median | 95th percentile | mean pose |
-|---|---|---|---|---|
+| object | RMSE | median | 95th percentile | mean pose | yaw RMSE (deg) |
+|---|---|---|---|---|---|
 {rows}
 
 Reproduce:
@@ -619,6 +625,12 @@ def main(argv: list[str] | None = None) -> int:
         help="px side of the frames it reads (the cameras render 128; 64 by default)",
     )
     fit.add_argument(
+        "--quaternion-weight",
+        type=float,
+        default=defaults.quaternion_weight,
+        help="loss weight of the orientation entries against the positions' (yaw of boxes)",
+    )
+    fit.add_argument(
         "--no-joints",
         dest="joints",
         action="store_false",
@@ -645,6 +657,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(
                 "--steps, --batch-size, --eval-every and --image-size must be >= 1, --lr > 0"
             )
+        if args.quaternion_weight < 0:
+            parser.error(f"--quaternion-weight {args.quaternion_weight}: must be >= 0")
         torch.set_num_threads(args.threads)
         settings = replace(
             defaults,
@@ -654,6 +668,7 @@ def main(argv: list[str] | None = None) -> int:
             eval_every=args.eval_every,
             joints=args.joints,
             image_size=args.image_size,
+            quaternion_weight=args.quaternion_weight,
         )
         final = train(list(args.dataset), args.out, settings, args.cache_dir)
     except (ValueError, DatasetError, FileNotFoundError) as error:
@@ -664,7 +679,8 @@ def main(argv: list[str] | None = None) -> int:
         for name, row in final.report["objects"].items():
             print(
                 f"{name:14s} held-out {row['position_rmse_cm']:.2f} cm "
-                f"(median {row['position_median_cm']:.2f}; mean pose {row['spread_rmse_cm']:.2f})"
+                f"(median {row['position_median_cm']:.2f}; mean pose {row['spread_rmse_cm']:.2f}), "
+                f"yaw {row['yaw_rmse_deg']:.1f} deg"
             )
     return 0
 

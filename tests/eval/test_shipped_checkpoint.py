@@ -65,6 +65,8 @@ def test_the_shipped_checkpoint_starts_its_task_safely(scene):
         errors = [s.target_estimate_error_m for s in trial.log if s.target_estimate_error_m]
         assert len(errors) == len(trial.log)
         assert np.median(np.linalg.norm(errors, axis=1)) < 0.03  # within 3 cm, mostly
+        turns = [s.target_estimate_yaw_error_rad for s in trial.log]
+        assert all(t is not None and -np.pi <= t <= np.pi for t in turns)
 
 
 def test_the_grippers_can_follow_the_newest_chunk_of_a_shipped_checkpoint():

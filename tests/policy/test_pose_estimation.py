@@ -149,10 +149,32 @@ def test_an_estimator_trained_at_another_size_reads_its_frames_at_that_size(data
     assert "--image-size 48" in card and "(48 px)" in card
 
 
+def test_the_orientation_loss_weight_reaches_the_loss_and_the_card(dataset_dir, tmp_path):
+    settings = EstimatorTraining(**{**SETTINGS.__dict__, "steps": 1, "quaternion_weight": 1.0})
+    final = train([str(dataset_dir)], tmp_path / "q1", settings)
+    assert final.provenance["training"]["quaternion_weight"] == 1.0
+    card = estimator_card(final, tmp_path / "p" / "policy.pt", tmp_path / "c")
+    assert "--quaternion-weight 1.0" in card and "| yaw RMSE (deg) |" in card
+    for row in final.report["objects"].values():
+        assert 0.0 <= row["yaw_rmse_deg"] <= 180.0
+
+
+def test_the_orientation_entries_weigh_as_configured(dataset_dir, tmp_path):
+    from switchvla.policy.configuration_switchvla import CAMERAS
+    from switchvla.policy.pose_estimation import PoseFrames
+
+    settings = replace(SETTINGS, quaternion_weight=0.5)
+    data = PoseFrames([str(dataset_dir)], tmp_path / "cache", CAMERAS, 32, settings)
+    weight = data.loss_weight.reshape(-1, 7)
+    assert torch.all(weight[:, :3] == 1.0) and torch.all(weight[:, 3:] == 0.5)
+
+
 def test_bad_arguments_are_refused(tmp_path):
     with pytest.raises(SystemExit):
         main(["train", "--dataset", "d", "--out", str(tmp_path), "--steps", "0"])
     with pytest.raises(SystemExit):
         main(["train", "--dataset", "d", "--out", str(tmp_path), "--image-size", "0"])
+    with pytest.raises(SystemExit):
+        main(["train", "--dataset", "d", "--out", str(tmp_path), "--quaternion-weight", "-1"])
     with pytest.raises(SystemExit, match=r"^error: "):
         main(["train", "--dataset", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
