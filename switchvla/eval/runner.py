@@ -14,6 +14,7 @@ from switchvla.eval.judge import ScenarioJudge, TrialResult
 from switchvla.eval.scenario import Scenario
 from switchvla.policy.interface import Policy, PolicyOutput
 from switchvla.sim.env import WorkstationEnv
+from switchvla.sim.observation import Observation
 
 
 @dataclass
@@ -83,8 +84,10 @@ def run_trial(
     seed: int,
     record_frames: bool = False,
     on_step: Callable[[StepLog, PolicyOutput], None] | None = None,
+    on_frame: Callable[[Observation, np.ndarray], None] | None = None,
 ) -> Trial:
-    """One trial; `on_step` sees every step's log entry and the policy's output as it happens."""
+    """One trial; `on_step` sees every step's log entry and the policy's output as it happens,
+    `on_frame` every observation with the command executed after it (a dataset frame)."""
     obs = env.reset(seed, object_xy_yaw=scenario.object_poses or None)
     policy.reset()
     judge = ScenarioJudge(
@@ -96,8 +99,10 @@ def run_trial(
         instruction = judge.instruction
         out = policy.step(obs, instruction)
         estimate_error, yaw_error = _estimate_error(out.info, obs, judge.current_task.target)
-        obs = env.step(out.action)
+        seen, obs = obs, env.step(out.action)
         executed = env.target
+        if on_frame is not None:
+            on_frame(seen, executed.copy())
         if (
             not np.all(np.isfinite(executed))
             or np.any(executed < lower - 1e-9)

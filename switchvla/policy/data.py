@@ -125,6 +125,13 @@ class TrainingData:
         self.config = config
         if self.reader.num_episodes == 0:
             raise ValueError(f"dataset {root} has no episodes")
+        rollouts = sum(e.extras.get("source") == "rollout" for e in self.reader.episodes)
+        if rollouts:
+            raise ValueError(
+                f"dataset {root} holds {rollouts} closed-loop rollouts (switchvla.eval.rollouts): "
+                "their actions are a policy's, not a demonstration's; they serve the pose "
+                "estimator (pose_estimation train --dataset)"
+            )
         spec = self.reader.spec
         if len(spec.joint_names) != config.action_dim:
             raise ValueError(

@@ -11,7 +11,9 @@ its task's resting target (before the target first moves), moves that arm's firs
 `--turn` rad in the joints given to the estimator only (the images stay the recorded ones),
 and reports how far the target's horizontal estimate follows the TCP's horizontal shift: 0
 reads the object off the images, 1 copies the hand. Also the estimate's horizontal error on
-those frames by the TCP's distance to the target.
+those frames by the TCP's distance to the target; and the same for the yaw: that arm's last
+(wrist) joint turned by `--wrist-turn` rad in the estimator's input, how far the target's yaw
+estimate follows the TCP's yaw (a box's grasp is aligned to that yaw), and the yaw error.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import numpy as np
 import torch
 
 from robots.pinocchio_model import RobotKinematics
+from robots.transforms import quaternion_yaw
 from switchvla.config import AppConfig, load_config
 from switchvla.data.errors import DatasetError
 from switchvla.data.union import DatasetUnion
@@ -39,6 +42,7 @@ from switchvla.policy.pose_estimation import EstimatorCheckpoint, PoseReader
 class FollowSettings:
     radius: float = 0.08  # m, TCP to the resting target, horizontally
     turn: float = 0.05  # rad added to the acting arm's first joint
+    wrist_turn: float = 0.1  # rad added to the acting arm's last joint
     episode_stride: int = 3  # every k-th episode
     frame_stride: int = 2  # every k-th frame of it
     bands: tuple[float, ...] = (0.02, 0.04, 0.08)  # m, upper edges of the distance bands
@@ -53,6 +57,10 @@ class HandFollowProbe:
 
     def tcp(self, joints: np.ndarray, arm: int) -> np.ndarray:
         return self.kinematics.tcp_pose(np.asarray(joints, dtype=float), arm)[:3, 3]
+
+    def tcp_yaw(self, joints: np.ndarray, arm: int) -> float:
+        rotation = self.kinematics.tcp_pose(np.asarray(joints, dtype=float), arm)[:3, :3]
+        return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
 
     def _frames(self, union: DatasetUnion) -> list[tuple[int, int, int, float]]:
         """(frame, object index, arm index, TCP distance) of resting targets near the TCP."""
@@ -85,19 +93,31 @@ class HandFollowProbe:
         index = np.array([c[0] for c in chosen])
         joints = union.arrays.state[index].astype(np.float32)
         images = np.asarray(frames[index])
-        turned = joints.copy()
+        turned, wrist = joints.copy(), joints.copy()
         for row, (_, _, arm, _) in enumerate(chosen):
-            turned[row, self.config.robot.arm_slice(arm).start] += self.settings.turn
+            joint_range = self.config.robot.arm_slice(arm)
+            turned[row, joint_range.start] += self.settings.turn
+            wrist[row, joint_range.stop - 1] += self.settings.wrist_turn
         estimate = self.reader.estimate(images, joints)
         moved = self.reader.estimate(images, turned)
+        twisted = self.reader.estimate(images, wrist)
         follow, shifts, errors = [], [], []
         truth = union.arrays.object_poses.reshape(union.num_frames, -1, POSE_DIM)
+        yaw_follow, yaw_errors = [], []
         for row, (t, k, arm, _) in enumerate(chosen):
             shift = (self.tcp(turned[row], arm) - self.tcp(joints[row], arm))[:2]
             estimate_shift = moved[row, k, :2] - estimate[row, k, :2]
             follow.append(float(estimate_shift @ shift / max(shift @ shift, 1e-12)))
             shifts.append(float(np.linalg.norm(shift)))
             errors.append(float(np.linalg.norm(estimate[row, k, :2] - truth[t, k, :2])))
+            hand_turn = wrapped(self.tcp_yaw(wrist[row], arm) - self.tcp_yaw(joints[row], arm))
+            estimate_turn = wrapped(
+                quaternion_yaw(twisted[row, k, 3:]) - quaternion_yaw(estimate[row, k, 3:])
+            )
+            yaw_follow.append(estimate_turn / hand_turn if abs(hand_turn) > 1e-6 else 0.0)
+            yaw_errors.append(
+                abs(wrapped(quaternion_yaw(estimate[row, k, 3:]) - quaternion_yaw(truth[t, k, 3:])))
+            )
         distance = np.array([c[3] for c in chosen])
         errors_cm = np.array(errors) * 100.0
         bands, low = {}, 0.0
@@ -117,7 +137,17 @@ class HandFollowProbe:
             "follow_p25": float(np.percentile(follow, 25)),
             "follow_p75": float(np.percentile(follow, 75)),
             "horizontal_error_by_tcp_distance": bands,
+            "yaw_follow_median": float(np.median(yaw_follow)),
+            "yaw_follow_p25": float(np.percentile(yaw_follow, 25)),
+            "yaw_follow_p75": float(np.percentile(yaw_follow, 75)),
+            "yaw_error_median_deg": float(np.degrees(np.median(yaw_errors))),
+            "yaw_error_p90_deg": float(np.degrees(np.percentile(yaw_errors, 90))),
         }
+
+
+def wrapped(angle: float) -> float:
+    """An angle difference in [-pi, pi)."""
+    return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -133,11 +163,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cache-dir", type=Path, required=True, help="decoded-frame cache")
     parser.add_argument("--radius", type=float, default=defaults.radius)
     parser.add_argument("--turn", type=float, default=defaults.turn)
+    parser.add_argument("--wrist-turn", type=float, default=defaults.wrist_turn)
     parser.add_argument("--episode-stride", type=int, default=defaults.episode_stride)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    if args.radius <= 0 or args.turn == 0 or args.episode_stride < 1:
-        parser.error("--radius must be > 0, --turn non-zero, --episode-stride >= 1")
+    if args.radius <= 0 or args.turn == 0 or args.wrist_turn == 0 or args.episode_stride < 1:
+        parser.error(
+            "--radius must be > 0, --turn and --wrist-turn non-zero, --episode-stride >= 1"
+        )
     torch.set_num_threads(1)
     try:
         config = load_config([f"scene={args.scene}"])
@@ -146,7 +179,10 @@ def main(argv: list[str] | None = None) -> int:
         size = reader.config.image_size
         frames = open_frame_caches(union.readers, list(reader.config.cameras), size, args.cache_dir)
         settings = FollowSettings(
-            radius=args.radius, turn=args.turn, episode_stride=args.episode_stride
+            radius=args.radius,
+            turn=args.turn,
+            wrist_turn=args.wrist_turn,
+            episode_stride=args.episode_stride,
         )
         report = HandFollowProbe(config, reader, settings).run(union, frames)
     except (ValueError, DatasetError, FileNotFoundError) as error:
@@ -158,6 +194,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{report['frames']} frames: TCP moved {report['tcp_shift_median_cm']:.1f} cm, the "
             f"estimate followed {report['follow_median']:.2f} of it (median; p25 "
             f"{report['follow_p25']:.2f}, p75 {report['follow_p75']:.2f})"
+        )
+        print(
+            f"wrist turned: the yaw estimate followed {report['yaw_follow_median']:.2f} of the "
+            f"TCP's yaw (median; p25 {report['yaw_follow_p25']:.2f}, p75 "
+            f"{report['yaw_follow_p75']:.2f}); yaw error median "
+            f"{report['yaw_error_median_deg']:.1f} deg, p90 {report['yaw_error_p90_deg']:.1f} deg"
         )
         for band, row in report["horizontal_error_by_tcp_distance"].items():
             print(

@@ -293,6 +293,9 @@ class EstimatorTraining:
     #: Loss weight of the quaternion entries against the positions'. The yaw of a box steers
     #: its grasp: 0.2 rad off, the tissue (5.6 x 11 cm) fills the 8 cm between open fingers.
     quaternion_weight: float = 0.1
+    #: An estimator to start from (its weights and normalisation; a fresh optimiser and
+    #: schedule): fine-tuning on added data, e.g. closed-loop rollouts (`switchvla.eval.rollouts`).
+    init_from: str | None = None
 
 
 class PoseFrames:
@@ -335,8 +338,13 @@ class PoseFrames:
         )
         weight = np.array([1.0] * 3 + [s.quaternion_weight] * 4, dtype=np.float32)
         self.loss_weight = torch.from_numpy(np.tile(weight, len(self.objects)))
-        self.states = self.state_stats.normalize(arrays.state)
-        self.targets = self.pose_stats.normalize(self.poses)
+        self.use_stats(self.state_stats, self.pose_stats)
+
+    def use_stats(self, state_stats: NormStats, pose_stats: NormStats) -> None:
+        """Normalise joints and poses with these statistics (an initial estimator's)."""
+        self.state_stats, self.pose_stats = state_stats, pose_stats
+        self.states = state_stats.normalize(self.union.arrays.state)
+        self.targets = pose_stats.normalize(self.poses)
 
     def batch(self, index: np.ndarray) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         order = np.argsort(index)
@@ -411,10 +419,21 @@ def train(
                 f"{resume}: made with another dataset or settings; remove it to restart"
             )
         model.load_state_dict(saved.weights)
+        data.use_stats(saved.state_stats, saved.pose_stats)  # an --init-from run's are its own
         optimizer.load_state_dict(saved.training["optimizer"])
         rng.bit_generator.state = saved.training["rng"]
         start, history = saved.step, list(saved.training["history"])
         print(f"resuming {resume} at step {start}")
+    elif s.init_from is not None:
+        initial = EstimatorCheckpoint.load(s.init_from)
+        if initial.config != config:
+            raise ValueError(
+                f"--init-from {s.init_from}: an estimator of another shape or objects "
+                f"({initial.config} vs {config})"
+            )
+        model.load_state_dict(initial.weights)
+        data.use_stats(initial.state_stats, initial.pose_stats)
+        print(f"starting from {s.init_from} (its step {initial.step})")
     provenance = {
         "datasets": [str(r) for r in data.union.roots],
         "wrist_camera": data.union.spec.wrist_camera,
@@ -569,6 +588,8 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
     weight = s.get("quaternion_weight", EstimatorTraining.quaternion_weight)
     if weight != EstimatorTraining.quaternion_weight:
         flags += f" --quaternion-weight {weight}"
+    if s.get("init_from"):
+        flags += f" --init-from {s['init_from']}"
     return f"""
 ## Pose estimator (`{ESTIMATOR_FILE}`): this checkpoint reads the cameras
 
@@ -631,6 +652,11 @@ def main(argv: list[str] | None = None) -> int:
         help="loss weight of the orientation entries against the positions' (yaw of boxes)",
     )
     fit.add_argument(
+        "--init-from",
+        default=None,
+        help="pose_estimator.pt to start from (its weights and normalisation): fine-tuning",
+    )
+    fit.add_argument(
         "--no-joints",
         dest="joints",
         action="store_false",
@@ -669,6 +695,7 @@ def main(argv: list[str] | None = None) -> int:
             joints=args.joints,
             image_size=args.image_size,
             quaternion_weight=args.quaternion_weight,
+            init_from=args.init_from,
         )
         final = train(list(args.dataset), args.out, settings, args.cache_dir)
     except (ValueError, DatasetError, FileNotFoundError) as error:

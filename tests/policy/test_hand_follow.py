@@ -42,8 +42,11 @@ def test_the_estimate_follows_the_joints_only_where_the_estimator_reads_them(
     assert report["frames"] > 0 and report["tcp_shift_median_cm"] > 0.5
     if joints:
         assert math.isfinite(report["follow_median"]) and report["follow_median"] != 0.0
+        assert math.isfinite(report["yaw_follow_median"]) and report["yaw_follow_median"] != 0.0
     else:
         assert report["follow_median"] == report["follow_p25"] == report["follow_p75"] == 0.0
+        assert report["yaw_follow_p25"] == report["yaw_follow_p75"] == 0.0
+    assert 0.0 <= report["yaw_error_median_deg"] <= report["yaw_error_p90_deg"] <= 180.0
     bands = report["horizontal_error_by_tcp_distance"]
     assert sum(row["frames"] for row in bands.values()) <= report["frames"]
 

@@ -159,6 +159,22 @@ def test_the_orientation_loss_weight_reaches_the_loss_and_the_card(dataset_dir, 
         assert 0.0 <= row["yaw_rmse_deg"] <= 180.0
 
 
+def test_a_fine_tune_starts_from_an_estimator_with_its_normalisation(
+    dataset_dir, estimator, tmp_path
+):
+    initial = EstimatorCheckpoint.load(estimator / ESTIMATOR_FILE)
+    settings = replace(SETTINGS, steps=1, lr=1e-12, init_from=str(estimator / ESTIMATOR_FILE))
+    tuned = train([str(dataset_dir)], tmp_path / "tuned", settings)
+    assert tuned.state_stats.to_dict() == initial.state_stats.to_dict()
+    assert tuned.pose_stats.to_dict() == initial.pose_stats.to_dict()
+    for name, weight in initial.weights.items():  # a negligible step from the initial weights
+        torch.testing.assert_close(tuned.weights[name], weight, atol=1e-6, rtol=0)
+    card = estimator_card(tuned, tmp_path / "p" / "policy.pt", tmp_path / "c")
+    assert f"--init-from {estimator / ESTIMATOR_FILE}" in card
+    with pytest.raises(ValueError, match="another shape or objects"):
+        train([str(dataset_dir)], tmp_path / "other", replace(settings, hidden=8))
+
+
 def test_the_orientation_entries_weigh_as_configured(dataset_dir, tmp_path):
     from switchvla.policy.configuration_switchvla import CAMERAS
     from switchvla.policy.pose_estimation import PoseFrames
