@@ -96,6 +96,21 @@ def _record(job: tuple[str, int]):
         return job, None, str(error)
 
 
+def dataset_spec(episode, config):
+    """The spec of a dataset whose first episode is `episode`, recorded with `config`'s robot,
+    wrist camera and top camera (what `ship` and the frame caches read back)."""
+    from switchvla.data.spec import DatasetSpec
+
+    return DatasetSpec.for_episode(
+        episode,
+        config.robot.command_names,
+        robot_type=config.robot.name,
+        arm_names=tuple(a.name for a in config.robot.arms),
+        wrist_camera=config.robot.wrist_camera.to_dict(),
+        top_camera=config.scene.top_camera.to_dict(),
+    )
+
+
 def region_overrides(config, scale: float) -> list[str]:
     """Hydra overrides that widen every object's placement region `scale` times."""
     return [
@@ -171,7 +186,6 @@ def main(argv: list[str] | None = None) -> int:
     noise = noise if noise.sigma > 0 else None
 
     from switchvla.data.lerobot_writer import DatasetWriter
-    from switchvla.data.spec import DatasetSpec
     from switchvla.tasks.spec import find_task
 
     overrides = [f"scene={args.scene}", *args.overrides]
@@ -259,17 +273,7 @@ def main(argv: list[str] | None = None) -> int:
                     raise RuntimeError(f"{task_name}: more than {args.max_failures} failed seeds")
             else:
                 if writer is None:
-                    writer = DatasetWriter(
-                        args.out,
-                        DatasetSpec.for_episode(
-                            episode,
-                            config.robot.command_names,
-                            robot_type=config.robot.name,
-                            arm_names=tuple(a.name for a in config.robot.arms),
-                            wrist_camera=config.robot.wrist_camera.to_dict(),
-                            top_camera=config.scene.top_camera.to_dict(),
-                        ),
-                    )
+                    writer = DatasetWriter(args.out, dataset_spec(episode, config))
                 writer.write_episode(episode)
                 collected[task_name] += 1
                 progress.update(1)

@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from switchvla.config import group_choices, load_config
+from switchvla.config import group_choices
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,27 +49,18 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--policy {args.policy!r}: no such checkpoint (or use 'scripted')")
 
     from switchvla.eval import report
-    from switchvla.eval.evaluate import ResumeMismatch, policy_overrides, run_trials, summarize
+    from switchvla.eval.evaluate import ResumeMismatch, evaluation_setup, run_trials, summarize
     from switchvla.eval.overlay import annotate
-    from switchvla.eval.scenario import builtin_suite, load_scenario_file
     from switchvla.io_utils import write_json
     from switchvla.policy.checkpoint import CheckpointError
     from switchvla.sim.video import VideoRecorder
 
-    render = "true" if args.videos > 0 or args.policy != "scripted" else "false"
+    render = args.videos > 0 or args.policy != "scripted"
     try:
-        brought = policy_overrides(args.policy, args.overrides, args.scene)
-    except CheckpointError as error:
-        parser.error(str(error))
-    overrides = [f"scene={args.scene}", f"sim.render={render}", *brought, *args.overrides]
-    config = load_config(overrides)
-    try:
-        scenarios = (
-            [load_scenario_file(args.scenario, config.tasks)]
-            if args.scenario
-            else builtin_suite(args.suite, args.scene, config.tasks)
+        overrides, config, scenarios = evaluation_setup(
+            args.scene, args.policy, args.overrides, render, args.suite, args.scenario
         )
-    except (ValueError, FileNotFoundError) as error:
+    except (CheckpointError, ValueError, FileNotFoundError) as error:
         parser.error(str(error))
     args.out.mkdir(parents=True, exist_ok=True)
 

@@ -92,6 +92,30 @@ def policy_overrides(spec: str, overrides: list[str], scene: str) -> list[str]:
     return camera_overrides(spec, overrides, scene)
 
 
+def evaluation_setup(
+    scene: str,
+    policy: str,
+    overrides: list[str],
+    render: bool,
+    suite: str | None,
+    scenario_file: Path | None,
+) -> tuple[list[str], AppConfig, list[Scenario]]:
+    """The overrides, config and scenarios of a run of `policy` on `scene`: the checkpoint's
+    camera views, then the user's overrides; a scenario file, else the built-in `suite`.
+    Raises `CheckpointError`, `ValueError` or `FileNotFoundError` with a message for the user."""
+    from switchvla.eval.scenario import builtin_suite, load_scenario_file
+
+    brought = policy_overrides(policy, overrides, scene)
+    flag = "true" if render else "false"
+    composed = [f"scene={scene}", f"sim.render={flag}", *brought, *overrides]
+    config = load_config(composed)
+    if scenario_file is not None:
+        scenarios = [load_scenario_file(scenario_file, config.tasks)]
+    else:
+        scenarios = builtin_suite(suite or "pairwise", scene, config.tasks)
+    return composed, config, scenarios
+
+
 def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name)
 

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from switchvla.config import AppConfig, group_choices, load_config
+from switchvla.config import AppConfig, group_choices
 from switchvla.data.episode import PHASE_PRE_CONTACT, EpisodeRecord
 from switchvla.eval.scenario import Scenario
 from switchvla.sim.observation import Observation
@@ -142,25 +142,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.trials < 1 or args.workers < 1:
         parser.error("--trials and --workers must be at least 1")
 
+    from switchvla.collect import dataset_spec
     from switchvla.data.lerobot_writer import DatasetWriter
-    from switchvla.data.spec import DatasetSpec
-    from switchvla.eval.evaluate import _init, policy_overrides
-    from switchvla.eval.scenario import builtin_suite, load_scenario_file
+    from switchvla.eval.evaluate import _init, evaluation_setup
     from switchvla.policy.checkpoint import CheckpointError
 
     try:
-        brought = policy_overrides(args.policy, args.overrides, args.scene)
-    except CheckpointError as error:
-        parser.error(str(error))
-    overrides = [f"scene={args.scene}", "sim.render=true", *brought, *args.overrides]
-    config = load_config(overrides)
-    try:
-        scenarios = (
-            [load_scenario_file(args.scenario, config.tasks)]
-            if args.scenario
-            else builtin_suite(args.suite, args.scene, config.tasks)
+        overrides, config, scenarios = evaluation_setup(
+            args.scene, args.policy, args.overrides, True, args.suite, args.scenario
         )
-    except (ValueError, FileNotFoundError) as error:
+    except (CheckpointError, ValueError, FileNotFoundError) as error:
         parser.error(str(error))
     writer = DatasetWriter(args.out) if (args.out / "meta").is_dir() else None
     jobs = [
@@ -198,17 +189,7 @@ def main(argv: list[str] | None = None) -> int:
                 done = [f.result() for f in finished]
             for _, _, episode in done:
                 if writer is None:
-                    writer = DatasetWriter(
-                        args.out,
-                        DatasetSpec.for_episode(
-                            episode,
-                            config.robot.command_names,
-                            robot_type=config.robot.name,
-                            arm_names=tuple(a.name for a in config.robot.arms),
-                            wrist_camera=config.robot.wrist_camera.to_dict(),
-                            top_camera=config.scene.top_camera.to_dict(),
-                        ),
-                    )
+                    writer = DatasetWriter(args.out, dataset_spec(episode, config))
                 writer.write_episode(episode)
                 successes += episode.success
                 frames += episode.length
