@@ -187,7 +187,8 @@ def load_policy(
     )
     if estimator is None:
         return policy
+    parts = tuple((config.raw.get("policy") or {}).get("simulator_pose_parts") or ())
     try:
-        return EstimatedPosesPolicy(policy, estimator)
+        return EstimatedPosesPolicy(policy, estimator, simulator_parts=parts)
     except ValueError as error:
         raise CheckpointError(file, str(error)) from None

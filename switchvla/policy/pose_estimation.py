@@ -222,18 +222,34 @@ class PoseReader:
         return {name: poses[k] for k, name in enumerate(self.config.object_names)}
 
 
-class EstimatedPosesPolicy:
-    """A state-observation policy that sees the estimator's poses, never the simulator's."""
+#: Parts of a pose the diagnostic `simulator_parts` can take from the simulator instead.
+POSE_PARTS = {"position": slice(0, 3), "orientation": slice(3, 7)}
 
-    def __init__(self, policy: Any, reader: PoseReader) -> None:
+
+class EstimatedPosesPolicy:
+    """A state-observation policy that sees the estimator's poses, never the simulator's.
+
+    `simulator_parts` (a diagnostic, `+policy.simulator_pose_parts=[position]`): those parts of
+    every pose come from the simulator instead, which splits a camera policy's failures into
+    the estimate's position and orientation; with any part set it no longer reads only images."""
+
+    def __init__(
+        self, policy: Any, reader: PoseReader, simulator_parts: tuple[str, ...] = ()
+    ) -> None:
         missing = [n for n in policy.config.object_names if n not in reader.config.object_names]
         if missing:
             raise ValueError(
                 f"the pose estimator does not estimate {missing}, which the policy reads"
             )
+        unknown = [p for p in simulator_parts if p not in POSE_PARTS]
+        if unknown:
+            raise ValueError(
+                f"simulator_pose_parts {list(simulator_parts)}: valid parts {list(POSE_PARTS)}"
+            )
         self.policy, self.reader = policy, reader
+        self.simulator_parts = tuple(simulator_parts)
 
-    _OWN = ("policy", "reader")
+    _OWN = ("policy", "reader", "simulator_parts")
 
     def __getattr__(self, name: str) -> Any:
         """Everything else (ensembler, l_pre, c_pre, predict, ...) is the wrapped policy's."""
@@ -250,7 +266,11 @@ class EstimatedPosesPolicy:
 
     def observed(self, observation: Observation) -> Observation:
         """The observation with the estimator's poses in place of the simulator's."""
-        return replace(observation, object_poses=self.reader(observation))
+        poses = self.reader(observation)
+        for name, pose in poses.items():
+            for part in self.simulator_parts:
+                pose[POSE_PARTS[part]] = observation.object_poses[name][POSE_PARTS[part]]
+        return replace(observation, object_poses=poses)
 
     def observation_inputs(self, observation: Observation):
         return self.policy.observation_inputs(self.observed(observation))

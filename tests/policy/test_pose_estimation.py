@@ -100,6 +100,28 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
         load_policy(dest, no_cameras, device="cpu")
 
 
+def test_the_diagnostic_takes_the_named_pose_parts_from_the_simulator(
+    dataset_dir, estimator, tmp_path
+):
+    train_policy(command(dataset_dir, tmp_path / "state", 2, "policy.observation=state"))
+    dest = attach(estimator / ESTIMATOR_FILE, tmp_path / "state", tmp_path / "camera")
+    truth = {
+        "lemon": np.array([0.5, -0.2, 0.8, 1.0, 0.0, 0.0, 0.0]),
+        "plate": np.array([0.4, 0.0, 0.76, 0.0, 0.0, 0.0, 1.0]),
+    }
+    seen = replace(observation(load_config(["scene=workstation1"])), object_poses=truth)
+    estimated = load_policy(dest, load_config(["scene=workstation1"]), device="cpu")
+    config = load_config(["scene=workstation1", "+policy.simulator_pose_parts=[position]"])
+    mixed = load_policy(dest, config, device="cpu")
+    assert mixed.simulator_parts == ("position",)
+    for name, pose in mixed.observed(seen).object_poses.items():
+        np.testing.assert_allclose(pose[:3], seen.object_poses[name][:3], atol=1e-6)
+        np.testing.assert_allclose(pose[3:], estimated.observed(seen).object_poses[name][3:])
+    bad = load_config(["scene=workstation1", "+policy.simulator_pose_parts=[colour]"])
+    with pytest.raises(CheckpointError, match=r"valid parts \['position', 'orientation'\]"):
+        load_policy(dest, bad, device="cpu")
+
+
 def test_a_state_policy_trains_on_the_estimated_poses(dataset_dir, estimator, tmp_path):
     from switchvla.data.union import DatasetUnion
     from switchvla.policy.checkpoint import read_checkpoint
