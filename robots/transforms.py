@@ -53,6 +53,11 @@ def quaternion_yaw(quaternion_wxyz: np.ndarray) -> np.ndarray:
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def wrap_angle(angle):
+    """Angle(s) in rad wrapped to (-pi, pi]: the signed difference of two headings."""
+    return np.angle(np.exp(1j * np.asarray(angle, dtype=np.float64)))
+
+
 def rotation_angle(rotation: np.ndarray) -> float:
     """Angle (rad) of a rotation matrix, robust near 0 and pi."""
     cos = np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)

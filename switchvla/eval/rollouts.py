@@ -94,7 +94,7 @@ class FrameRecorder:
         )
 
 
-def _roll(job: tuple[Scenario, int]) -> tuple[Scenario, int, EpisodeRecord]:
+def _roll(job: tuple[Scenario, int]) -> EpisodeRecord:
     from switchvla.eval.evaluate import _WORKER, make_policy
     from switchvla.eval.runner import run_trial
 
@@ -104,7 +104,7 @@ def _roll(job: tuple[Scenario, int]) -> tuple[Scenario, int, EpisodeRecord]:
     recorder = FrameRecorder([arm.name for arm in config.robot.arms])
     trial = run_trial(env, policy, scenario, config, seed, on_frame=recorder)
     spec = _WORKER["policy_spec"]
-    return scenario, seed, recorder.episode(config, scenario, seed, trial.result.success, spec)
+    return recorder.episode(config, scenario, seed, trial.result.success, spec)
 
 
 def jobs_of(scenarios: list[Scenario], trials: int, seed_base: int) -> list[tuple[Scenario, int]]:
@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
                     futures.add(executor.submit(_roll, pending.pop(0)))
                 finished, futures = wait(futures, return_when=FIRST_COMPLETED)
                 done = [f.result() for f in finished]
-            for _, _, episode in done:
+            for episode in done:
                 if writer is None:
                     writer = DatasetWriter(args.out, dataset_spec(episode, config))
                 writer.write_episode(episode)

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from robots.transforms import quaternion_yaw
+from robots.transforms import quaternion_yaw, wrap_angle
 from switchvla.config import AppConfig
 from switchvla.eval.judge import ScenarioJudge, TrialResult
 from switchvla.eval.scenario import Scenario
@@ -40,7 +40,7 @@ class StepLog:
     # A policy that estimates the object poses from its images (pose_estimation): its estimate
     # of the target's position minus the true one, in the frame it was made from (x, y, z).
     target_estimate_error_m: list[float] | None = None
-    # ... and of its yaw (rad, wrapped to [-pi, pi)): across the fingers a box 6 cm wide and
+    # ... and of its yaw (rad, wrapped to (-pi, pi]): across the fingers a box 6 cm wide and
     # 11 cm long takes 8 cm at 0.2 rad off, the whole opening.
     target_estimate_yaw_error_rad: float | None = None
 
@@ -63,7 +63,7 @@ def _estimate_error(info: dict, obs, target: str) -> tuple[list[float] | None, f
     true = obs.object_poses[target]
     position = [float(e - t) for e, t in zip(estimated[:3], true[:3], strict=True)]
     turn = quaternion_yaw(np.asarray(estimated[3:7])) - quaternion_yaw(np.asarray(true[3:7]))
-    return position, float(np.angle(np.exp(1j * turn)))
+    return position, float(wrap_angle(turn))
 
 
 def tcp_locator(env: WorkstationEnv):

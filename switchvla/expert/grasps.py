@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robots.transforms import quaternion_yaw, rpy_matrix
+from robots.transforms import quaternion_yaw, rpy_matrix, wrap_angle
 from switchvla.sim.scene_config import ObjectConfig, SlidingDoorConfig
 
 
@@ -36,7 +36,7 @@ def closing_yaw(obj: ObjectConfig, object_yaw: float, preferred: float) -> float
     """
     base = object_yaw if obj.shape == "box" else preferred
     candidates = [base + k * np.pi for k in (-2, -1, 0, 1, 2)]
-    return float(min(candidates, key=lambda c: abs(np.angle(np.exp(1j * (c - preferred))))))
+    return float(min(candidates, key=lambda c: abs(wrap_angle(c - preferred))))
 
 
 #: Lowest TCP height above the table for a top grasp. The fingertips end 1 cm below the TCP,

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robots.description import RobotConfig
+from robots.transforms import wrap_angle
 from switchvla.expert.grasps import (
     closing_yaw,
     grasp_height,
@@ -276,7 +277,7 @@ class TaskScripts:
         heading = float(np.arctan2(away[1], away[0]))
         place_yaw = min(
             (heading + k * np.pi for k in (-2, -1, 0, 1, 2)),
-            key=lambda c: abs(np.angle(np.exp(1j * (c - grasp_yaw)))),
+            key=lambda c: abs(wrap_angle(c - grasp_yaw)),
         )
         return centre + (inner - extent - 0.008) * away, float(place_yaw)
 

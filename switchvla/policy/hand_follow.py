@@ -29,7 +29,7 @@ import numpy as np
 import torch
 
 from robots.pinocchio_model import RobotKinematics
-from robots.transforms import quaternion_yaw
+from robots.transforms import quaternion_yaw, wrap_angle
 from switchvla.config import AppConfig, load_config
 from switchvla.data.errors import DatasetError
 from switchvla.data.union import DatasetUnion
@@ -110,13 +110,21 @@ class HandFollowProbe:
             follow.append(float(estimate_shift @ shift / max(shift @ shift, 1e-12)))
             shifts.append(float(np.linalg.norm(shift)))
             errors.append(float(np.linalg.norm(estimate[row, k, :2] - truth[t, k, :2])))
-            hand_turn = wrapped(self.tcp_yaw(wrist[row], arm) - self.tcp_yaw(joints[row], arm))
-            estimate_turn = wrapped(
-                quaternion_yaw(twisted[row, k, 3:]) - quaternion_yaw(estimate[row, k, 3:])
+            hand_turn = float(
+                wrap_angle(self.tcp_yaw(wrist[row], arm) - self.tcp_yaw(joints[row], arm))
+            )
+            estimate_turn = float(
+                wrap_angle(
+                    quaternion_yaw(twisted[row, k, 3:]) - quaternion_yaw(estimate[row, k, 3:])
+                )
             )
             yaw_follow.append(estimate_turn / hand_turn if abs(hand_turn) > 1e-6 else 0.0)
             yaw_errors.append(
-                abs(wrapped(quaternion_yaw(estimate[row, k, 3:]) - quaternion_yaw(truth[t, k, 3:])))
+                abs(
+                    wrap_angle(
+                        quaternion_yaw(estimate[row, k, 3:]) - quaternion_yaw(truth[t, k, 3:])
+                    )
+                )
             )
         distance = np.array([c[3] for c in chosen])
         errors_cm = np.array(errors) * 100.0
@@ -143,11 +151,6 @@ class HandFollowProbe:
             "yaw_error_median_deg": float(np.degrees(np.median(yaw_errors))),
             "yaw_error_p90_deg": float(np.degrees(np.percentile(yaw_errors, 90))),
         }
-
-
-def wrapped(angle: float) -> float:
-    """An angle difference in [-pi, pi)."""
-    return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
 
 
 def main(argv: list[str] | None = None) -> int:

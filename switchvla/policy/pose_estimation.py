@@ -33,7 +33,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from robots.transforms import quaternion_yaw
+from robots.transforms import quaternion_yaw, wrap_angle
 from switchvla.data.errors import DatasetError
 from switchvla.data.union import DatasetUnion
 from switchvla.io_utils import atomic_path, write_json
@@ -396,9 +396,7 @@ def held_out_report(model: PoseEstimator, data: PoseFrames, limit: int = 4000) -
     for k, name in enumerate(data.objects):
         error = np.linalg.norm(estimate[:, k, :3] - truth[:, k, :3], axis=-1) * 100.0
         spread = np.linalg.norm(truth[:, k, :3] - truth[:, k, :3].mean(0), axis=-1) * 100.0
-        turn = np.angle(
-            np.exp(1j * (quaternion_yaw(estimate[:, k, 3:]) - quaternion_yaw(truth[:, k, 3:])))
-        )
+        turn = wrap_angle(quaternion_yaw(estimate[:, k, 3:]) - quaternion_yaw(truth[:, k, 3:]))
         report["objects"][name] = {
             "position_rmse_cm": float(np.sqrt((error**2).mean())),
             "position_median_cm": float(np.median(error)),
