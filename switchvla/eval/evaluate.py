@@ -97,7 +97,7 @@ def evaluation_setup(
     policy: str,
     overrides: list[str],
     render: bool,
-    suite: str | None,
+    suite: str,
     scenario_file: Path | None,
 ) -> tuple[list[str], AppConfig, list[Scenario]]:
     """The overrides, config and scenarios of a run of `policy` on `scene`: the checkpoint's
@@ -112,7 +112,7 @@ def evaluation_setup(
     if scenario_file is not None:
         scenarios = [load_scenario_file(scenario_file, config.tasks)]
     else:
-        scenarios = builtin_suite(suite or "pairwise", scene, config.tasks)
+        scenarios = builtin_suite(suite, scene, config.tasks)
     return composed, config, scenarios
 
 

@@ -101,31 +101,25 @@ class HandFollowProbe:
         estimate = self.reader.estimate(images, joints)
         moved = self.reader.estimate(images, turned)
         twisted = self.reader.estimate(images, wrist)
-        follow, shifts, errors = [], [], []
+        follow, shifts, errors, hand_turns = [], [], [], []
         truth = union.arrays.object_poses.reshape(union.num_frames, -1, POSE_DIM)
-        yaw_follow, yaw_errors = [], []
         for row, (t, k, arm, _) in enumerate(chosen):
             shift = (self.tcp(turned[row], arm) - self.tcp(joints[row], arm))[:2]
             estimate_shift = moved[row, k, :2] - estimate[row, k, :2]
             follow.append(float(estimate_shift @ shift / max(shift @ shift, 1e-12)))
             shifts.append(float(np.linalg.norm(shift)))
             errors.append(float(np.linalg.norm(estimate[row, k, :2] - truth[t, k, :2])))
-            hand_turn = float(
-                wrap_angle(self.tcp_yaw(wrist[row], arm) - self.tcp_yaw(joints[row], arm))
-            )
-            estimate_turn = float(
-                wrap_angle(
-                    quaternion_yaw(twisted[row, k, 3:]) - quaternion_yaw(estimate[row, k, 3:])
-                )
-            )
-            yaw_follow.append(estimate_turn / hand_turn if abs(hand_turn) > 1e-6 else 0.0)
-            yaw_errors.append(
-                abs(
-                    wrap_angle(
-                        quaternion_yaw(estimate[row, k, 3:]) - quaternion_yaw(truth[t, k, 3:])
-                    )
-                )
-            )
+            hand_turns.append(self.tcp_yaw(wrist[row], arm) - self.tcp_yaw(joints[row], arm))
+        # The target's yaw: estimated, estimated with the wrist turned, and true.
+        rows, targets = np.arange(len(chosen)), np.array([c[1] for c in chosen])
+        estimate_yaw = quaternion_yaw(estimate[rows, targets, 3:])
+        twisted_yaw = quaternion_yaw(twisted[rows, targets, 3:])
+        true_yaw = quaternion_yaw(truth[index, targets, 3:])
+        hand_turn = wrap_angle(hand_turns)
+        estimate_turn = wrap_angle(twisted_yaw - estimate_yaw)
+        turned_hand = np.abs(hand_turn) > 1e-6
+        yaw_follow = np.where(turned_hand, estimate_turn / np.where(turned_hand, hand_turn, 1), 0)
+        yaw_errors = np.abs(wrap_angle(estimate_yaw - true_yaw))
         distance = np.array([c[3] for c in chosen])
         errors_cm = np.array(errors) * 100.0
         bands, low = {}, 0.0

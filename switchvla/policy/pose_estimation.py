@@ -310,8 +310,9 @@ class EstimatorTraining:
     #: Side of the square frames the estimator reads, px (the cameras render 128): a 1.4 m
     #: table across 64 px is 2.2 cm a pixel, about the error that fails a pick.
     image_size: int = 64
-    #: Loss weight of the quaternion entries against the positions'. The yaw of a box steers
-    #: its grasp: 0.2 rad off, the tissue (5.6 x 11 cm) fills the 8 cm between open fingers.
+    #: Loss weight of the quaternion entries against the positions'. A 2 cm position error is
+    #: what fails a pick; weighed as much as the positions (1.0) the orientation came out no
+    #: better on workstation2's boxes and the positions worse (README, workstation2).
     quaternion_weight: float = 0.1
     #: An estimator to start from (its weights and normalisation; a fresh optimiser and
     #: schedule): fine-tuning on added data, e.g. closed-loop rollouts (`switchvla.eval.rollouts`).
