@@ -40,6 +40,7 @@ from switchvla.io_utils import atomic_path, write_json
 from switchvla.policy.configuration_switchvla import CAMERAS
 from switchvla.policy.data import split_episodes
 from switchvla.policy.frame_cache import open_frame_caches
+from switchvla.policy.hand_frames import HandFrames, wrist_arm_name
 from switchvla.policy.images import PixelNormalizer, resize_frames
 from switchvla.policy.interface import PolicyOutput
 from switchvla.policy.keypoints import KeypointEncoder
@@ -54,6 +55,8 @@ ESTIMATOR_FILE = "pose_estimator.pt"
 POSITION_STD_FLOOR, QUATERNION_STD_FLOOR = 5e-3, 5e-2
 RESUME_FILE = "estimator_last.pt"
 FORMAT = "switchvla-pose-estimator"
+#: The heading of the model card section `attach` writes.
+ESTIMATOR_SECTION = f"## Pose estimator (`{ESTIMATOR_FILE}`)"
 
 
 @dataclass(frozen=True)
@@ -67,6 +70,12 @@ class PoseEstimatorConfig:
     #: The head also reads the joints. They place an object in the hand, but near a grasp
     #: they also let the estimate of a resting object follow the hand (README, "What limits").
     joints: bool = True
+    #: Wrist heads: each wrist camera's keypoints alone -> every object's position relative to
+    #: its arm's TCP, placed in the world by the exact kinematics (`hand_frames.HandFrames`
+    #: composed from `kinematics`) and fused with the joint head's by predicted variance.
+    hand_relative: bool = False
+    #: Config overrides (robot=..., scene=...) of the robot and scene the TCP frames come from.
+    kinematics: tuple[str, ...] = ()
 
     def validate(self) -> None:
         unknown = [c for c in self.cameras if c not in CAMERAS]
@@ -79,6 +88,17 @@ class PoseEstimatorConfig:
         for name in ("state_dim", "image_size", "keypoint_channels", "hidden"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.hand_relative and not self.wrist_cameras:
+            raise ValueError(
+                f"hand_relative needs a wrist camera among cameras {list(self.cameras)}"
+            )
+        if self.hand_relative and not self.kinematics:
+            raise ValueError("hand_relative needs kinematics (robot=..., scene=... overrides)")
+
+    @property
+    def wrist_cameras(self) -> tuple[int, ...]:
+        """Indices into `cameras` of the cameras that ride on a hand."""
+        return tuple(k for k, c in enumerate(self.cameras) if wrist_arm_name(c) is not None)
 
     def to_dict(self) -> dict[str, Any]:
         raw = asdict(self)
@@ -93,11 +113,48 @@ class PoseEstimatorConfig:
         return config
 
 
+#: Metres per unit of a wrist head's relative position output.
+RELATIVE_SCALE = 0.1
+#: Range of a head's predicted log variance of a position coordinate (m^2): 0.5 mm to 2.7 m.
+LOG_VARIANCE_RANGE = (-15.0, 2.0)
+
+
+def mlp(features: int, hidden: int, outputs: int) -> nn.Sequential:
+    return nn.Sequential(
+        nn.Linear(features, hidden),
+        nn.SiLU(),
+        nn.Linear(hidden, hidden),
+        nn.SiLU(),
+        nn.Linear(hidden, outputs),
+    )
+
+
+def fuse(positions: torch.Tensor, axes: torch.Tensor, log_variance: torch.Tensor) -> torch.Tensor:
+    """The information-form mean of Gaussian estimates: (B, heads, objects, 3) positions, each
+    head's variance axes (B, heads, 3, 3) and log variances along them (B, heads, objects, 3)
+    -> (B, objects, 3). A wrist view fixes an object across its line of sight better than
+    along it; per-axis variances let the other heads supply the depth. In float64: precisions
+    span e^17."""
+    rotation = axes.double()[:, :, None]  # (B, heads, 1, 3, 3)
+    precision = torch.exp(-log_variance.double())  # (B, heads, objects, 3)
+    information = (rotation * precision[..., None, :]) @ rotation.transpose(-1, -2)
+    total = information.sum(1)  # (B, objects, 3, 3)
+    weighted = (information @ positions.double()[..., None]).sum(1)  # (B, objects, 3, 1)
+    return torch.linalg.solve(total, weighted)[..., 0].to(positions.dtype)
+
+
 class PoseEstimator(nn.Module):
     """(B, cameras, S, S, 3) uint8 frames and (B, state_dim) normalised joints -> (B, 7 * objects)
     normalised poses. One keypoint CNN serves every camera (its keypoints keep their camera's
     place in the head's input); the joints, where `config.joints`, tell an object in the hand
-    from one at rest."""
+    from one at rest.
+
+    With `config.hand_relative` the joint head also predicts its positions' variances, and each
+    wrist camera has a head of its own that reads that camera's keypoints alone and predicts
+    every object's position relative to its arm's TCP, with variances along the TCP's axes: an
+    object near the hand fills the wrist view, and relative to the hand is what a grasp needs.
+    The TCP frames ((B, wrist cameras, 3, 4), `hand_frames.HandFrames`) place these in the
+    world, and the position returned is all heads' information-form mean (`fuse`)."""
 
     def __init__(self, config: PoseEstimatorConfig) -> None:
         super().__init__()
@@ -105,23 +162,73 @@ class PoseEstimator(nn.Module):
         self.config = config
         self.pixels = PixelNormalizer()
         self.keypoints = KeypointEncoder(config.keypoint_channels)
+        objects = len(config.object_names)
         features = len(config.cameras) * 2 * config.keypoint_channels
         features += config.state_dim if config.joints else 0
-        outputs = POSE_DIM * len(config.object_names)
-        self.head = nn.Sequential(
-            nn.Linear(features, config.hidden),
-            nn.SiLU(),
-            nn.Linear(config.hidden, config.hidden),
-            nn.SiLU(),
-            nn.Linear(config.hidden, outputs),
-        )
+        variances = 3 * objects if config.hand_relative else 0
+        self.head = mlp(features, config.hidden, POSE_DIM * objects + variances)
+        if config.hand_relative:
+            self.wrist_heads = nn.ModuleList(
+                mlp(2 * config.keypoint_channels, config.hidden, 6 * objects)
+                for _ in config.wrist_cameras
+            )
+            # The world-position normalisation, to fuse in metres (`set_position_stats`).
+            self.register_buffer("position_mean", torch.zeros(objects, 3))
+            self.register_buffer("position_std", torch.ones(objects, 3))
 
-    def forward(self, images: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
-        batch = images.shape[0]
-        keypoints = self.keypoints(self.pixels(images)).reshape(batch, -1)
-        if not self.config.joints:
-            return self.head(keypoints)
-        return self.head(torch.cat([keypoints, state], dim=-1))
+    def set_position_stats(self, pose_stats: NormStats) -> None:
+        objects = len(self.config.object_names)
+        mean = np.asarray(pose_stats.mean, dtype=np.float32).reshape(objects, POSE_DIM)[:, :3]
+        std = np.asarray(pose_stats.std, dtype=np.float32).reshape(objects, POSE_DIM)[:, :3]
+        self.position_mean.copy_(torch.from_numpy(mean))
+        self.position_std.copy_(torch.from_numpy(std))
+
+    def parts(
+        self, images: torch.Tensor, state: torch.Tensor, tcp: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        """ "poses" (B, 7 * objects) normalised; with `hand_relative` also each head's world
+        "positions" (B, heads, objects, 3) in m, the "axes" its variances are along (B, heads,
+        3, 3: world from head frame, the identity for the joint head, the TCP's rotation for a
+        wrist head) and its "log_variances" (B, heads, objects, 3) along them, in m^2."""
+        batch, objects = images.shape[0], len(self.config.object_names)
+        keypoints = self.keypoints(self.pixels(images)).reshape(batch, len(self.config.cameras), -1)
+        features = keypoints.reshape(batch, -1)
+        if self.config.joints:
+            features = torch.cat([features, state], dim=-1)
+        out = self.head(features)
+        if not self.config.hand_relative:
+            return {"poses": out}
+        if tcp is None:
+            raise ValueError("a hand-relative estimator needs the TCP frames (tcp)")
+        poses = out[:, : POSE_DIM * objects].reshape(batch, objects, POSE_DIM)
+        positions = [poses[..., :3] * self.position_std + self.position_mean]
+        log_variances = [out[:, POSE_DIM * objects :].reshape(batch, objects, 3)]
+        axes = [torch.eye(3, dtype=out.dtype).expand(batch, 3, 3)]
+        wrists = zip(self.wrist_heads, self.config.wrist_cameras, strict=True)
+        for k, (head, camera) in enumerate(wrists):
+            relative = head(keypoints[:, camera]).reshape(batch, objects, 6)
+            rotation, origin = tcp[:, k, :, :3], tcp[:, k, :, 3]
+            world = torch.einsum("bij,bnj->bni", rotation, relative[..., :3] * RELATIVE_SCALE)
+            positions.append(world + origin[:, None])
+            log_variances.append(relative[..., 3:])
+            axes.append(rotation)
+        stacked = torch.stack(positions, dim=1)
+        log_variance = torch.stack(log_variances, dim=1).clamp(*LOG_VARIANCE_RANGE)
+        frames = torch.stack(axes, dim=1)
+        fused = fuse(stacked, frames, log_variance)
+        normalised = (fused - self.position_mean) / self.position_std
+        fused_poses = torch.cat([normalised, poses[..., 3:]], dim=-1).reshape(batch, -1)
+        return {
+            "poses": fused_poses,
+            "positions": stacked,
+            "axes": frames,
+            "log_variances": log_variance,
+        }
+
+    def forward(
+        self, images: torch.Tensor, state: torch.Tensor, tcp: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        return self.parts(images, state, tcp)["poses"]
 
 
 @dataclass
@@ -196,15 +303,27 @@ class PoseReader:
         self.config = checkpoint.config
         self.device = torch.device(device)
         self.model = checkpoint.build().to(self.device)
+        self.hand_frames = (
+            HandFrames(
+                self.config.kinematics,
+                tuple(self.config.cameras[k] for k in self.config.wrist_cameras),
+            )
+            if self.config.hand_relative
+            else None
+        )
 
     @torch.no_grad()
     def estimate(self, frames: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """(B, cameras, S, S, 3) uint8 frames at the estimator's size and (B, D) joints ->
         (B, objects, 7) world-frame poses with unit quaternions."""
         state = self.checkpoint.state_stats.normalize(joints)
+        tcp = None
+        if self.hand_frames is not None:
+            tcp = torch.from_numpy(self.hand_frames(joints)).to(self.device)
         predicted = self.model(
             torch.from_numpy(np.ascontiguousarray(frames)).to(self.device),
             torch.from_numpy(state).to(self.device),
+            tcp,
         )
         poses = self.checkpoint.pose_stats.denormalize(predicted.cpu().numpy())
         return unit_quaternions(poses.reshape(len(frames), -1, POSE_DIM))
@@ -317,6 +436,10 @@ class EstimatorTraining:
     #: An estimator to start from (its weights and normalisation; a fresh optimiser and
     #: schedule): fine-tuning on added data, e.g. closed-loop rollouts (`switchvla.eval.rollouts`).
     init_from: str | None = None
+    #: Wrist heads that read the target relative to the hand (`PoseEstimatorConfig`).
+    hand_relative: bool = False
+    #: Weight of the heads' variance likelihood in the loss.
+    variance_weight: float = 0.1
 
 
 class PoseFrames:
@@ -336,6 +459,15 @@ class PoseFrames:
         self.union = union
         self.objects = tuple(union.spec.object_names)
         self.frames = open_frame_caches(union.readers, list(config_cameras), size, cache_dir)
+        self.kinematics = kinematics_of(union)
+        self.wrist_cameras = tuple(c for c in config_cameras if wrist_arm_name(c) is not None)
+        # Each wrist camera's TCP frame at every frame: the wrist heads' input, and the
+        # near-hand rows of the held-out report.
+        self.tcp = (
+            HandFrames(self.kinematics, self.wrist_cameras)(union.arrays.state)
+            if self.kinematics and self.wrist_cameras
+            else None
+        )
         train, held = split_episodes(
             [e.task_index for e in union.episodes], s.holdout_fraction, s.split_seed
         )
@@ -349,6 +481,10 @@ class PoseFrames:
             )
 
         self.train, self.held = frames_of(train), frames_of(held)
+        # Each frame's episode's first frame: where its objects started.
+        self.episode_start = np.concatenate(
+            [np.full(e.to_index - e.from_index, e.from_index) for e in union.episodes]
+        )
         arrays = union.arrays
         self.state_stats = NormStats.fit(arrays.state[self.train])
         poses = unit_quaternions(arrays.object_poses.reshape(len(arrays.state), -1, POSE_DIM))
@@ -367,15 +503,30 @@ class PoseFrames:
         self.states = state_stats.normalize(self.union.arrays.state)
         self.targets = pose_stats.normalize(self.poses)
 
-    def batch(self, index: np.ndarray) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def batch(
+        self, index: np.ndarray
+    ) -> tuple[tuple[torch.Tensor, torch.Tensor, torch.Tensor | None], torch.Tensor]:
+        """The model's inputs (images, normalised joints, TCP frames) and normalised poses."""
         order = np.argsort(index)
         images = np.empty((len(index), *self.frames.shape[1:]), dtype=np.uint8)
         images[order] = self.frames[index[order]]
-        return (
-            torch.from_numpy(images),
-            torch.from_numpy(self.states[index]),
-            torch.from_numpy(self.targets[index]),
-        )
+        tcp = None if self.tcp is None else torch.from_numpy(self.tcp[index])
+        inputs = (torch.from_numpy(images), torch.from_numpy(self.states[index]), tcp)
+        return inputs, torch.from_numpy(self.targets[index])
+
+
+def kinematics_of(union: DatasetUnion) -> tuple[str, ...]:
+    """The config overrides that compose the datasets' robot and scene (one scene); () when
+    they span several."""
+    if len(union.scenes) != 1:
+        return ()
+    return (f"robot={union.spec.robot_type}", f"scene={union.scenes[0]}")
+
+
+#: A held-out frame is an approach frame of an object that still rests where its episode
+#: began (within `RESTING_M`) with a TCP within `APPROACH_M` of it: where the estimate's error
+#: decides whether the fingers close around it or land on it.
+APPROACH_M, RESTING_M = 0.1, 0.005
 
 
 def held_out_report(model: PoseEstimator, data: PoseFrames, limit: int = 4000) -> dict[str, Any]:
@@ -384,7 +535,7 @@ def held_out_report(model: PoseEstimator, data: PoseFrames, limit: int = 4000) -
     model.eval()
     with torch.no_grad():
         predicted = torch.cat(
-            [model(*data.batch(index[i : i + 128])[:2]) for i in range(0, len(index), 128)]
+            [model(*data.batch(index[i : i + 128])[0]) for i in range(0, len(index), 128)]
         ).numpy()
     model.train()
     estimate = data.pose_stats.denormalize(predicted).reshape(len(index), -1, POSE_DIM)
@@ -398,14 +549,54 @@ def held_out_report(model: PoseEstimator, data: PoseFrames, limit: int = 4000) -
         error = np.linalg.norm(estimate[:, k, :3] - truth[:, k, :3], axis=-1) * 100.0
         spread = np.linalg.norm(truth[:, k, :3] - truth[:, k, :3].mean(0), axis=-1) * 100.0
         turn = wrap_angle(quaternion_yaw(estimate[:, k, 3:]) - quaternion_yaw(truth[:, k, 3:]))
-        report["objects"][name] = {
+        row = {
             "position_rmse_cm": float(np.sqrt((error**2).mean())),
             "position_median_cm": float(np.median(error)),
             "position_p95_cm": float(np.percentile(error, 95)),
             "spread_rmse_cm": float(np.sqrt((spread**2).mean())),  # predicting the mean
             "yaw_rmse_deg": float(np.degrees(np.sqrt((turn**2).mean()))),
         }
+        if data.tcp is not None:
+            hands = data.tcp[index][:, :, :, 3]  # (frames, wrist cameras, 3)
+            reach = np.linalg.norm(hands - truth[:, None, k, :3], axis=-1).min(1)
+            start = data.poses[data.episode_start[index]].reshape(len(index), -1, POSE_DIM)
+            resting = np.linalg.norm(truth[:, k, :3] - start[:, k, :3], axis=-1) < RESTING_M
+            approach = resting & (reach < APPROACH_M)
+            row["approach_frames"] = int(approach.sum())
+            row["approach_rmse_cm"] = (
+                float(np.sqrt((error[approach] ** 2).mean())) if approach.any() else float("nan")
+            )
+        report["objects"][name] = row
     return report
+
+
+def estimator_loss(
+    model: PoseEstimator,
+    inputs: tuple[torch.Tensor, torch.Tensor, torch.Tensor | None],
+    targets: torch.Tensor,
+    data: PoseFrames,
+    s: EstimatorTraining,
+) -> torch.Tensor:
+    """Weighted squared error of the normalised poses; a hand-relative estimator adds each
+    head's own position error (so every head learns alone, not only through the fusion) and
+    a Gaussian likelihood that makes each head's log variance its expected squared error."""
+    parts = model.parts(*inputs)
+    loss = (data.loss_weight * (parts["poses"] - targets) ** 2).mean()
+    if "positions" not in parts:
+        return loss
+    objects = len(model.config.object_names)
+    truth = targets.reshape(len(targets), objects, POSE_DIM)[..., :3]
+    truth = truth * model.position_std + model.position_mean  # m, (B, objects, 3)
+    error = parts["positions"] - truth[:, None]  # (B, heads, objects, 3), world axes
+    # In units of RELATIVE_SCALE on every axis: by the poses' normalisation (a 5 mm floor on
+    # the height, which the table fixes) a head's height error would weigh 400 times its error
+    # across the table, where a grasp misses.
+    per_head = ((error / RELATIVE_SCALE) ** 2).mean()
+    # Along each head's variance axes: error_head = R^T error_world, m^2 per axis.
+    squared = torch.einsum("bhji,bhnj->bhni", parts["axes"], error.detach()) ** 2
+    log_variance = parts["log_variances"]
+    likelihood = 0.5 * (squared * torch.exp(-log_variance) + log_variance).mean()
+    return loss + per_head + s.variance_weight * likelihood
 
 
 def cosine_lr(step: int, s: EstimatorTraining) -> float:
@@ -424,9 +615,17 @@ def train(
         keypoint_channels=s.keypoint_channels,
         hidden=s.hidden,
         joints=s.joints,
+        hand_relative=s.hand_relative,
+        kinematics=data.kinematics if s.hand_relative else (),
     )
+    if s.hand_relative and not data.kinematics:
+        raise ValueError(
+            f"--hand-relative: datasets of one scene needed, these span {data.union.scenes}"
+        )
     torch.manual_seed(s.seed)
     model = PoseEstimator(config)
+    if s.hand_relative:
+        model.set_position_stats(data.pose_stats)
     optimizer = torch.optim.AdamW(model.parameters(), lr=s.lr, weight_decay=s.weight_decay)
     rng = np.random.default_rng(s.seed)
     start, history = 0, []
@@ -450,7 +649,7 @@ def train(
                 f"--init-from {s.init_from}: an estimator of another shape or objects "
                 f"({initial.config} vs {config})"
             )
-        model.load_state_dict(initial.weights)
+        model.load_state_dict(initial.weights)  # a hand-relative one's position stats too
         data.use_stats(initial.state_stats, initial.pose_stats)
         print(f"starting from {s.init_from} (its step {initial.step})")
     provenance = {
@@ -484,8 +683,8 @@ def train(
     for step in bar:
         for group in optimizer.param_groups:
             group["lr"] = cosine_lr(step, s)
-        images, states, targets = data.batch(rng.choice(data.train, size=s.batch_size))
-        loss = (data.loss_weight * (model(images, states) - targets) ** 2).mean()
+        inputs, targets = data.batch(rng.choice(data.train, size=s.batch_size))
+        loss = estimator_loss(model, inputs, targets, data, s)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
@@ -506,6 +705,30 @@ def train(
     final.save(out / ESTIMATOR_FILE)
     write_json(out / "history.json", history)
     return final
+
+
+def score(
+    estimator: str | Path, dataset: list[str], cache_dir: Path, limit: int = 4000
+) -> dict[str, Any]:
+    """The held-out report of a trained estimator on the held-out episodes of `dataset`, split
+    as its own training split them (same fraction and seed): two estimators trained on the
+    same datasets are compared on the same frames, near-hand rows included."""
+    checkpoint = EstimatorCheckpoint.load(estimator)
+    config = checkpoint.config
+    trained = checkpoint.provenance.get("training") or {}
+    settings = replace(
+        EstimatorTraining(),
+        holdout_fraction=trained.get("holdout_fraction", EstimatorTraining.holdout_fraction),
+        split_seed=trained.get("split_seed", EstimatorTraining.split_seed),
+    )
+    data = PoseFrames(dataset, cache_dir, config.cameras, config.image_size, settings)
+    if data.objects != tuple(config.object_names):
+        raise ValueError(
+            f"{estimator} estimates {list(config.object_names)}; the datasets record "
+            f"{list(data.objects)}"
+        )
+    data.use_stats(checkpoint.state_stats, checkpoint.pose_stats)
+    return held_out_report(checkpoint.build(), data, limit)
 
 
 def estimated_poses(
@@ -576,6 +799,8 @@ def attach(estimator: Path, policy: Path, dest: Path) -> Path:
     shutil.copy2(estimator, dest / ESTIMATOR_FILE)
     card = dest / "MODEL_CARD.md"
     before = card.read_text() if card.is_file() else ""
+    # Attaching to a camera policy's folder replaces its estimator, and its card's section.
+    before = before.split(ESTIMATOR_SECTION, 1)[0].rstrip("\n") + ("\n" if before else "")
     # The copied card speaks of its source folder and of privileged poses: now of dest's.
     before = before.replace(f"# `{file.parent.name}`", f"# `{dest.name}`", 1)
     before = before.replace(f"checkpoints/{file.parent.name} ", f"{dest} ")
@@ -596,9 +821,19 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
     rows = "\n".join(
         f"| {name} | {row['position_rmse_cm']:.2f} | {row['position_median_cm']:.2f} | "
         f"{row['position_p95_cm']:.2f} | {row['spread_rmse_cm']:.2f} | "
+        f"{row.get('approach_rmse_cm', float('nan')):.2f} | "
         f"{row.get('yaw_rmse_deg', float('nan')):.1f} |"
         for name, row in (reader.report.get("objects") or {}).items()
     )
+    wrist_heads = ""
+    if reader.config.hand_relative:
+        wrist_heads = (
+            " Each wrist camera also has a head that reads every object's position relative\n"
+            "to its arm's TCP from that camera's keypoints alone; the exact kinematics\n"
+            f"({', '.join(reader.config.kinematics)}) place it in the world, and the position\n"
+            "used is the information-form mean of these heads and the joint head, each with\n"
+            "variances along its own axes."
+        )
     command = "python -m switchvla.policy.pose_estimation"
     joints = " and the joints" if reader.config.joints else " (not the joints)"
     flags = "" if reader.config.joints else " --no-joints"
@@ -609,8 +844,10 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
         flags += f" --quaternion-weight {weight}"
     if s.get("init_from"):
         flags += f" --init-from {s['init_from']}"
+    if reader.config.hand_relative:
+        flags += " --hand-relative"
     return f"""
-## Pose estimator (`{ESTIMATOR_FILE}`): this checkpoint reads the cameras
+{ESTIMATOR_SECTION}: this checkpoint reads the cameras
 
 With `{ESTIMATOR_FILE}` beside `policy.pt`, `load_policy` feeds the policy above the object
 poses that `switchvla.policy.pose_estimation.PoseEstimator` reads off the
@@ -620,14 +857,15 @@ CNN ({reader.config.keypoint_channels} keypoints per camera) and a 3-layer MLP (
 {reader.config.hidden}), trained on every frame of {datasets}
 ({reader.provenance.get("train_frames", "?")} training frames) for {reader.step} steps x
 batch {s.get("batch_size", "?")}, lr {s.get("lr", "?")} with a cosine decay to
-{s.get("lr_min", "?")}, supervised by the poses the simulator recorded.
+{s.get("lr_min", "?")}, supervised by the poses the simulator recorded.{wrist_heads}
 
 Held-out error on {reader.report.get("held_out_frames", "?")} frames of held-out
-episodes (position in cm; "mean pose": predicting each object's mean position; yaw RMSE in
-degrees, orientation loss weight {weight} against the positions'):
+episodes (position in cm; "mean pose": predicting each object's mean position; "approach":
+frames where the object still rests and a TCP is within {APPROACH_M * 100:.0f} cm of it; yaw
+RMSE in degrees, orientation loss weight {weight} against the positions'):
 
-| object | RMSE | median | 95th percentile | mean pose | yaw RMSE (deg) |
-|---|---|---|---|---|---|
+| object | RMSE | median | 95th percentile | mean pose | approach RMSE | yaw RMSE (deg) |
+|---|---|---|---|---|---|---|
 {rows}
 
 Reproduce:
@@ -676,6 +914,12 @@ def main(argv: list[str] | None = None) -> int:
         help="pose_estimator.pt to start from (its weights and normalisation): fine-tuning",
     )
     fit.add_argument(
+        "--hand-relative",
+        action="store_true",
+        help="wrist heads: each wrist camera reads the objects relative to its TCP, placed by "
+        "the exact kinematics and fused with the joint head by predicted variance",
+    )
+    fit.add_argument(
         "--no-joints",
         dest="joints",
         action="store_false",
@@ -689,6 +933,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     fit.add_argument("--threads", type=int, default=2, help="torch threads")
     fit.add_argument("--json", action="store_true", help="print the final report as JSON")
+    rate = commands.add_parser(
+        "score", help="an estimator's held-out report on datasets (near-hand rows included)"
+    )
+    rate.add_argument("estimator", type=Path, help="pose_estimator.pt")
+    rate.add_argument("--dataset", nargs="+", required=True, help="the datasets it trained on")
+    rate.add_argument("--cache-dir", type=Path, required=True, help="decoded-frame cache")
+    rate.add_argument("--threads", type=int, default=2, help="torch threads")
     join = commands.add_parser("attach", help="a state policy + an estimator -> a camera policy")
     join.add_argument("estimator", type=Path, help="pose_estimator.pt of `train`")
     join.add_argument("policy", type=Path, help="a state-observation checkpoint (file or folder)")
@@ -698,13 +949,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "attach":
             print(attach(args.estimator, args.policy, args.dest))
             return 0
+        torch.set_num_threads(args.threads)
+        if args.command == "score":
+            print(json.dumps(score(args.estimator, list(args.dataset), args.cache_dir), indent=2))
+            return 0
         if min(args.steps, args.batch_size, args.eval_every, args.image_size) < 1 or args.lr <= 0:
             parser.error(
                 "--steps, --batch-size, --eval-every and --image-size must be >= 1, --lr > 0"
             )
         if args.quaternion_weight < 0:
             parser.error(f"--quaternion-weight {args.quaternion_weight}: must be >= 0")
-        torch.set_num_threads(args.threads)
         settings = replace(
             defaults,
             steps=args.steps,
@@ -715,6 +969,7 @@ def main(argv: list[str] | None = None) -> int:
             image_size=args.image_size,
             quaternion_weight=args.quaternion_weight,
             init_from=args.init_from,
+            hand_relative=args.hand_relative,
         )
         final = train(list(args.dataset), args.out, settings, args.cache_dir)
     except (ValueError, DatasetError, FileNotFoundError) as error:

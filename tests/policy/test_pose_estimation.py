@@ -87,6 +87,8 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
     policy = load_policy(dest, app_config, device="cpu")
     assert isinstance(policy, EstimatedPosesPolicy)
     assert "this checkpoint reads the cameras" in (dest / "MODEL_CARD.md").read_text()
+    again = attach(estimator / ESTIMATOR_FILE, dest, tmp_path / "camera2")  # a new estimator
+    assert (again / "MODEL_CARD.md").read_text().count("## Pose estimator (") == 1
     # NaN simulator poses: had the policy read them, its action would be NaN.
     output = policy.step(observation_without_poses(app_config), "pick up lemon place on plate")
     assert np.all(np.isfinite(output.action)) and "pose_estimate" in output.timing_ms
