@@ -150,9 +150,10 @@ class PoseEstimator(nn.Module):
     from one at rest.
 
     With `config.hand_relative` the joint head also predicts its positions' variances, and each
-    wrist camera has a head of its own that reads that camera's keypoints alone and predicts
-    every object's position relative to its arm's TCP, with variances along the TCP's axes: an
-    object near the hand fills the wrist view, and relative to the hand is what a grasp needs.
+    wrist camera has a head of its own that reads that camera's keypoints and its TCP's pose
+    and predicts every object's position relative to that TCP, with variances along the TCP's
+    axes: an object near the hand fills the wrist view, and relative to the hand is what a
+    grasp needs.
     The TCP frames ((B, wrist cameras, 3, 4), `hand_frames.HandFrames`) place these in the
     world, and the position returned is all heads' information-form mean (`fuse`)."""
 
@@ -169,7 +170,7 @@ class PoseEstimator(nn.Module):
         self.head = mlp(features, config.hidden, POSE_DIM * objects + variances)
         if config.hand_relative:
             self.wrist_heads = nn.ModuleList(
-                mlp(2 * config.keypoint_channels, config.hidden, 6 * objects)
+                mlp(2 * config.keypoint_channels + 12, config.hidden, 6 * objects)
                 for _ in config.wrist_cameras
             )
             # The world-position normalisation, to fuse in metres (`set_position_stats`).
@@ -206,8 +207,12 @@ class PoseEstimator(nn.Module):
         axes = [torch.eye(3, dtype=out.dtype).expand(batch, 3, 3)]
         wrists = zip(self.wrist_heads, self.config.wrist_cameras, strict=True)
         for k, (head, camera) in enumerate(wrists):
-            relative = head(keypoints[:, camera]).reshape(batch, objects, 6)
             rotation, origin = tcp[:, k, :, :3], tcp[:, k, :, 3]
+            # The shared keypoints, not trained through this head (from scratch, the wrist
+            # heads' losses pulled the shared CNN off and every head came out worse), and the
+            # TCP's pose: its height is what fixes an object's depth along the line of sight.
+            reading = torch.cat([keypoints[:, camera].detach(), tcp[:, k].reshape(batch, 12)], -1)
+            relative = head(reading).reshape(batch, objects, 6)
             world = torch.einsum("bij,bnj->bni", rotation, relative[..., :3] * RELATIVE_SCALE)
             positions.append(world + origin[:, None])
             log_variances.append(relative[..., 3:])
@@ -599,6 +604,29 @@ def estimator_loss(
     return loss + per_head + s.variance_weight * likelihood
 
 
+#: The joint head's log variance when wrist heads are added to a trained estimator: (2 cm)^2,
+#: about its held-out error, so the new heads, unsure at first, do not outweigh it.
+INITIAL_LOG_VARIANCE = float(np.log(0.02**2))
+
+
+def add_wrist_heads(model: PoseEstimator, weights: dict[str, torch.Tensor]) -> None:
+    """Load a plain estimator's weights into a hand-relative `model`: the keypoint CNN and the
+    joint head as they were, the joint head's new variance outputs at `INITIAL_LOG_VARIANCE`;
+    the wrist heads keep their fresh initialisation."""
+    state = model.state_dict()
+    last = f"head.{len(model.head) - 1}"
+    for name, value in weights.items():
+        if name in (f"{last}.weight", f"{last}.bias"):
+            continue
+        state[name] = value
+    rows = weights[f"{last}.bias"].shape[0]
+    state[f"{last}.weight"][:rows] = weights[f"{last}.weight"]
+    state[f"{last}.weight"][rows:] = 0.0
+    state[f"{last}.bias"][:rows] = weights[f"{last}.bias"]
+    state[f"{last}.bias"][rows:] = INITIAL_LOG_VARIANCE
+    model.load_state_dict(state)
+
+
 def cosine_lr(step: int, s: EstimatorTraining) -> float:
     return cosine_decay(s.lr, s.lr_min, step / s.steps)
 
@@ -644,13 +672,19 @@ def train(
         print(f"resuming {resume} at step {start}")
     elif s.init_from is not None:
         initial = EstimatorCheckpoint.load(s.init_from)
-        if initial.config != config:
+        plain = replace(config, hand_relative=False, kinematics=())
+        if initial.config == config:
+            model.load_state_dict(initial.weights)  # a hand-relative one's position stats too
+        elif config.hand_relative and initial.config == plain:
+            add_wrist_heads(model, initial.weights)
+        else:
             raise ValueError(
                 f"--init-from {s.init_from}: an estimator of another shape or objects "
                 f"({initial.config} vs {config})"
             )
-        model.load_state_dict(initial.weights)  # a hand-relative one's position stats too
         data.use_stats(initial.state_stats, initial.pose_stats)
+        if config.hand_relative:
+            model.set_position_stats(data.pose_stats)
         print(f"starting from {s.init_from} (its step {initial.step})")
     provenance = {
         "datasets": [str(r) for r in data.union.roots],

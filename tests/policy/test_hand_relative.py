@@ -172,3 +172,19 @@ def test_the_cli_scores_an_estimator(dataset_dir, hand_relative, capsys):
     cache = str(hand_relative / "cache")
     assert main(["score", estimator, "--dataset", str(dataset_dir), "--cache-dir", cache]) == 0
     assert '"approach_rmse_cm"' in capsys.readouterr().out
+
+
+def test_wrist_heads_join_a_trained_estimator_without_moving_its_estimates(dataset_dir, tmp_path):
+    plain = train([str(dataset_dir)], tmp_path / "plain", replace(SETTINGS, hand_relative=False))
+    settings = replace(
+        SETTINGS, steps=1, lr=1e-12, init_from=str(tmp_path / "plain" / ESTIMATOR_FILE)
+    )
+    joined = train([str(dataset_dir)], tmp_path / "joined", settings)
+    assert joined.config.hand_relative and joined.pose_stats.to_dict() == plain.pose_stats.to_dict()
+    for name, weight in plain.weights.items():
+        if name.startswith("keypoints."):
+            torch.testing.assert_close(joined.weights[name], weight, atol=1e-6, rtol=0)
+    seen = observation(load_config(["scene=workstation1"]))
+    before, after = PoseReader(plain)(seen), PoseReader(joined)(seen)
+    for name in before:  # the fresh wrist heads, unsure, hardly weigh against the joint head
+        np.testing.assert_allclose(after[name][:3], before[name][:3], atol=2e-3)
