@@ -11,10 +11,13 @@ place of the observation's poses before a state-observation policy sees them, so
 reads only images, joints and language; the simulator's poses are never passed on.
 
     python -m switchvla.policy.pose_estimation train --dataset D [D ...] --out DIR
+    python -m switchvla.policy.pose_estimation score DIR/pose_estimator.pt --dataset D [D ...]
     python -m switchvla.policy.pose_estimation attach DIR/pose_estimator.pt STATE_POLICY DEST
 
-`train` resumes from `DIR/estimator_last.pt`; `attach` copies a state policy's checkpoint
-folder to DEST with the estimator beside it, which `load_policy` then wraps.
+`train` resumes from `DIR/estimator_last.pt`; `score` reports a trained estimator's held-out
+error on datasets (split as its training split them; rollouts score the closed-loop error);
+`attach` copies a state policy's checkpoint folder to DEST with the estimator beside it,
+which `load_policy` then wraps.
 """
 
 from __future__ import annotations
