@@ -659,7 +659,7 @@ def train(
         model.set_position_stats(data.pose_stats)
     optimizer = torch.optim.AdamW(model.parameters(), lr=s.lr, weight_decay=s.weight_decay)
     rng = np.random.default_rng(s.seed)
-    start, history = 0, []
+    start, history, initial_command = 0, [], None
     resume = out / RESUME_FILE
     if resume.is_file():
         saved = EstimatorCheckpoint.load(resume)
@@ -672,6 +672,7 @@ def train(
         optimizer.load_state_dict(saved.training["optimizer"])
         rng.bit_generator.state = saved.training["rng"]
         start, history = saved.step, list(saved.training["history"])
+        initial_command = saved.provenance.get("initial_command")
         print(f"resuming {resume} at step {start}")
     elif s.init_from is not None:
         initial = EstimatorCheckpoint.load(s.init_from)
@@ -689,6 +690,8 @@ def train(
         if config.hand_relative:
             model.set_position_stats(data.pose_stats)
         print(f"starting from {s.init_from} (its step {initial.step})")
+        # Its own training, so the card reproduces the chain without the file it started from.
+        initial_command = train_command(initial.provenance, initial.config, initial.step, "OUT0")
     provenance = {
         "datasets": [str(r) for r in data.union.roots],
         "wrist_camera": data.union.spec.wrist_camera,
@@ -696,6 +699,8 @@ def train(
         "training": asdict(s),
         "train_frames": int(len(data.train)),
     }
+    if initial_command:
+        provenance["initial_command"] = initial_command
 
     def checkpoint(step: int, report: dict, with_training: bool) -> EstimatorCheckpoint:
         return EstimatorCheckpoint(
@@ -851,10 +856,40 @@ def attach(estimator: Path, policy: Path, dest: Path) -> Path:
     return dest
 
 
+COMMAND = "python -m switchvla.policy.pose_estimation"
+
+
+def train_command(
+    provenance: dict[str, Any], config: PoseEstimatorConfig, step: int, out: str
+) -> str:
+    """The `train` command line that makes an estimator of this provenance (non-defaults only)."""
+    s = provenance.get("training") or {}
+    default = EstimatorTraining()
+    flags = f" --steps {step}"
+    for key, flag in (("batch_size", "--batch-size"), ("lr", "--lr")):
+        if s.get(key, getattr(default, key)) != getattr(default, key):
+            flags += f" {flag} {s[key]}"
+    if not config.joints:
+        flags += " --no-joints"
+    if config.image_size != default.image_size:
+        flags += f" --image-size {config.image_size}"
+    weight = s.get("quaternion_weight", default.quaternion_weight)
+    if weight != default.quaternion_weight:
+        flags += f" --quaternion-weight {weight}"
+    if s.get("init_from"):
+        started = "OUT0/" + ESTIMATOR_FILE if provenance.get("initial_command") else s["init_from"]
+        flags += f" --init-from {started}"
+    if config.hand_relative:
+        flags += " --hand-relative"
+    datasets = " ".join(provenance.get("datasets") or [])
+    return f"{COMMAND} train --dataset {datasets} --out {out}{flags}"
+
+
 def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str:
     """The model card section that says the policy's poses come from the images, and how."""
     s = reader.provenance.get("training") or {}
     datasets = " ".join(reader.provenance.get("datasets") or [])
+    weight = s.get("quaternion_weight", EstimatorTraining.quaternion_weight)
     rows = "\n".join(
         f"| {name} | {row['position_rmse_cm']:.2f} | {row['position_median_cm']:.2f} | "
         f"{row['position_p95_cm']:.2f} | {row['spread_rmse_cm']:.2f} | "
@@ -871,18 +906,16 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
             "used is the information-form mean of these heads and the joint head, each with\n"
             "variances along its own axes."
         )
-    command = "python -m switchvla.policy.pose_estimation"
     joints = " and the joints" if reader.config.joints else " (not the joints)"
-    flags = "" if reader.config.joints else " --no-joints"
-    if reader.config.image_size != EstimatorTraining.image_size:
-        flags += f" --image-size {reader.config.image_size}"
-    weight = s.get("quaternion_weight", EstimatorTraining.quaternion_weight)
-    if weight != EstimatorTraining.quaternion_weight:
-        flags += f" --quaternion-weight {weight}"
-    if s.get("init_from"):
-        flags += f" --init-from {s['init_from']}"
-    if reader.config.hand_relative:
-        flags += " --hand-relative"
+    reproduce = train_command(reader.provenance, reader.config, reader.step, "OUT")
+    initial, note = reader.provenance.get("initial_command"), ""
+    if initial:
+        reproduce = f"{initial}\n    {reproduce}"
+    elif s.get("init_from"):
+        note = (
+            "\n`--init-from` names the estimator this one started from: the file that path held"
+            "\nbefore this estimator was attached (the repository's history keeps it).\n"
+        )
     return f"""
 {ESTIMATOR_SECTION}: this checkpoint reads the cameras
 
@@ -907,9 +940,9 @@ RMSE in degrees, orientation loss weight {weight} against the positions'):
 
 Reproduce:
 
-    {command} train --dataset {datasets} --out OUT --steps {reader.step}{flags}
-    {command} attach OUT/{ESTIMATOR_FILE} {policy.parent} {dest}
-"""
+    {reproduce}
+    {COMMAND} attach OUT/{ESTIMATOR_FILE} {policy.parent} {dest}
+{note}"""
 
 
 def estimator_beside(policy_file: Path) -> Path | None:

@@ -194,7 +194,13 @@ def test_a_fine_tune_starts_from_an_estimator_with_its_normalisation(
     for name, weight in initial.weights.items():  # a negligible step from the initial weights
         torch.testing.assert_close(tuned.weights[name], weight, atol=1e-6, rtol=0)
     card = estimator_card(tuned, tmp_path / "p" / "policy.pt", tmp_path / "c")
-    assert f"--init-from {estimator / ESTIMATOR_FILE}" in card
+    first, second = [line.strip() for line in card.splitlines() if " train --dataset" in line]
+    assert f"--out OUT0 --steps {initial.step} --batch-size 4" in first  # the chain
+    assert "--out OUT --steps 1 --batch-size 4 --lr 1e-12" in second
+    assert second.endswith("--init-from OUT0/pose_estimator.pt")
+    del tuned.provenance["initial_command"]  # an estimator trained before it was recorded
+    card = estimator_card(tuned, tmp_path / "p" / "policy.pt", tmp_path / "c")
+    assert f"--init-from {estimator / ESTIMATOR_FILE}" in card and "history keeps it" in card
     with pytest.raises(ValueError, match="another shape or objects"):
         train([str(dataset_dir)], tmp_path / "other", replace(settings, hidden=8))
 
