@@ -73,9 +73,10 @@ class PoseEstimatorConfig:
     #: The head also reads the joints. They place an object in the hand, but near a grasp
     #: they also let the estimate of a resting object follow the hand (README, "What limits").
     joints: bool = True
-    #: Wrist heads: each wrist camera's keypoints alone -> every object's position relative to
-    #: its arm's TCP, placed in the world by the exact kinematics (`hand_frames.HandFrames`
-    #: composed from `kinematics`) and fused with the joint head's by predicted variance.
+    #: Wrist heads: each wrist camera's keypoints and its TCP's pose -> every object's
+    #: position relative to that TCP, placed in the world by the exact kinematics
+    #: (`hand_frames.HandFrames` composed from `kinematics`) and fused with the joint head's
+    #: by predicted variance.
     hand_relative: bool = False
     #: Config overrides (robot=..., scene=...) of the robot and scene the TCP frames come from.
     kinematics: tuple[str, ...] = ()
@@ -901,10 +902,10 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
     if reader.config.hand_relative:
         wrist_heads = (
             " Each wrist camera also has a head that reads every object's position relative\n"
-            "to its arm's TCP from that camera's keypoints alone; the exact kinematics\n"
-            f"({', '.join(reader.config.kinematics)}) place it in the world, and the position\n"
-            "used is the information-form mean of these heads and the joint head, each with\n"
-            "variances along its own axes."
+            "to its arm's TCP from that camera's keypoints and the TCP's pose; the exact\n"
+            f"kinematics ({', '.join(reader.config.kinematics)}) place it in the world, and\n"
+            "the position used is the information-form mean of these heads and the joint head,\n"
+            "each with variances along its own axes."
         )
     joints = " and the joints" if reader.config.joints else " (not the joints)"
     reproduce = train_command(reader.provenance, reader.config, reader.step, "OUT")
