@@ -902,10 +902,10 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
     if reader.config.hand_relative:
         wrist_heads = (
             " Each wrist camera also has a head that reads every object's position relative\n"
-            "to its arm's TCP from that camera's keypoints and the TCP's pose; the exact\n"
-            f"kinematics ({', '.join(reader.config.kinematics)}) place it in the world, and\n"
-            "the position used is the information-form mean of these heads and the joint head,\n"
-            "each with variances along its own axes."
+            "to its arm's TCP from that camera's keypoints and the TCP's pose;\n"
+            f"the exact kinematics ({', '.join(reader.config.kinematics)}) place it in\n"
+            "the world, and the position used is the information-form mean of these heads\n"
+            "and the joint head, each with variances along its own axes."
         )
     joints = " and the joints" if reader.config.joints else " (not the joints)"
     reproduce = train_command(reader.provenance, reader.config, reader.step, "OUT")
