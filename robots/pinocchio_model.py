@@ -118,6 +118,15 @@ class RobotKinematics:
         """4x4 world pose of a frame after `forward`."""
         return self.data.oMf[frame].homogeneous.copy()
 
+    def frame_poses(self, command: np.ndarray, frames: list[int]) -> np.ndarray:
+        """(len(frames), 4, 4) world poses of `frames` at `command`; only these frames are
+        placed (no full frame or geometry update as in `forward`), for many recorded commands."""
+        q = self.q_from_command(np.asarray(command, dtype=float))
+        pin.forwardKinematics(self.model, self.data, q)
+        return np.stack(
+            [pin.updateFramePlacement(self.model, self.data, f).homogeneous for f in frames]
+        )
+
     def hand_pose(self, command: np.ndarray, arm_index: int) -> np.ndarray:
         self.forward(command)
         return self.frame_pose(self.hand_frames[arm_index])

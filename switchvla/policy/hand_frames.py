@@ -10,7 +10,6 @@ so the estimator's wrist heads only read the image.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from robots.pinocchio_model import RobotKinematics
 
@@ -54,12 +53,7 @@ class HandFrames:
                 f"joints of shape {joints.shape}; expected (N, {len(self.joint_names)}) in "
                 f"the order {list(self.joint_names)}"
             )
-        model, data = self.kinematics.model, self.kinematics.data
         out = np.empty((len(joints), len(self.frames), 3, 4), dtype=np.float32)
         for n, command in enumerate(joints):
-            pin.forwardKinematics(model, data, self.kinematics.q_from_command(command))
-            for k, frame in enumerate(self.frames):
-                pose = pin.updateFramePlacement(model, data, frame)
-                out[n, k, :, :3] = pose.rotation
-                out[n, k, :, 3] = pose.translation
+            out[n] = self.kinematics.frame_poses(command, self.frames)[:, :3]
         return out
