@@ -5,6 +5,7 @@ defaults:
   - sim: default
   - optional controller: default
   - criteria: default
+  - perception: default
   - _self_
 
 seed: 0

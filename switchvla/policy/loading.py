@@ -23,6 +23,7 @@ from typing import Any
 import torch
 
 from robots.description import CameraMount
+from robots.pinocchio_model import RobotKinematics
 from switchvla.config import AppConfig, override_key
 from switchvla.policy.checkpoint import (
     CheckpointError,
@@ -38,6 +39,11 @@ from switchvla.policy.pose_estimation import (
     EstimatorCheckpoint,
     PoseReader,
     estimator_beside,
+)
+from switchvla.policy.resting_filter import (
+    RestingFilter,
+    RestingFilterSettings,
+    filtered_objects,
 )
 from switchvla.sim.scene_config import CameraConfig
 
@@ -189,6 +195,26 @@ def load_policy(
         return policy
     parts = tuple((config.raw.get("policy") or {}).get("simulator_pose_parts") or ())
     try:
-        return EstimatedPosesPolicy(policy, estimator, simulator_parts=parts)
+        resting = resting_filter(config, estimator.config.object_names)
+        return EstimatedPosesPolicy(
+            policy, estimator, simulator_parts=parts, resting_filter=resting
+        )
     except ValueError as error:
         raise CheckpointError(file, str(error)) from None
+
+
+def resting_filter(config: AppConfig, estimated: tuple[str, ...]) -> RestingFilter | None:
+    """The `perception.resting_filter` of the config for an estimator's objects; None if off."""
+    settings = RestingFilterSettings.from_dict(
+        (config.raw.get("perception") or {}).get("resting_filter")
+    )
+    if not settings.enabled:
+        return None
+    robot = config.robot
+    return RestingFilter(
+        settings,
+        filtered_objects(settings, config.tasks, tuple(estimated)),
+        RobotKinematics(robot, config.scene.world_from_table),
+        robot.gripper_indices,
+        robot.command_upper[robot.gripper_indices],
+    )

@@ -49,6 +49,7 @@ from switchvla.policy.interface import PolicyOutput
 from switchvla.policy.keypoints import KeypointEncoder
 from switchvla.policy.modeling_switchvla import POSE_DIM
 from switchvla.policy.normalization import NormStats
+from switchvla.policy.resting_filter import RestingFilter
 from switchvla.policy.schedule import cosine_decay
 from switchvla.sim.observation import Observation
 
@@ -362,7 +363,11 @@ class EstimatedPosesPolicy:
     the estimate's position and orientation; with any part set it no longer reads only images."""
 
     def __init__(
-        self, policy: Any, reader: PoseReader, simulator_parts: tuple[str, ...] = ()
+        self,
+        policy: Any,
+        reader: PoseReader,
+        simulator_parts: tuple[str, ...] = (),
+        resting_filter: RestingFilter | None = None,
     ) -> None:
         missing = [n for n in policy.config.object_names if n not in reader.config.object_names]
         if missing:
@@ -376,8 +381,9 @@ class EstimatedPosesPolicy:
             )
         self.policy, self.reader = policy, reader
         self.simulator_parts = tuple(simulator_parts)
+        self.resting_filter = resting_filter
 
-    _OWN = ("policy", "reader", "simulator_parts")
+    _OWN = ("policy", "reader", "simulator_parts", "resting_filter")
 
     def __getattr__(self, name: str) -> Any:
         """Everything else (ensembler, l_pre, c_pre, predict, ...) is the wrapped policy's."""
@@ -393,8 +399,11 @@ class EstimatedPosesPolicy:
             setattr(self.policy, name, value)
 
     def observed(self, observation: Observation) -> Observation:
-        """The observation with the estimator's poses in place of the simulator's."""
+        """The observation with the estimator's poses in place of the simulator's (through
+        the resting filter, which keeps state within an episode: one call a frame)."""
         poses = self.reader(observation)
+        if self.resting_filter is not None:
+            poses = self.resting_filter(poses, observation.joint_positions)
         for name, pose in poses.items():
             for part in self.simulator_parts:
                 pose[POSE_PARTS[part]] = observation.object_poses[name][POSE_PARTS[part]]
@@ -405,6 +414,8 @@ class EstimatedPosesPolicy:
 
     def reset(self) -> None:
         self.policy.reset()
+        if self.resting_filter is not None:
+            self.resting_filter.reset()
 
     def step(self, observation: Observation, instruction: str) -> PolicyOutput:
         started = time.perf_counter()

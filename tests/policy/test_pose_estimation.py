@@ -86,6 +86,7 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
     app_config = load_config(["scene=workstation1"])
     policy = load_policy(dest, app_config, device="cpu")
     assert isinstance(policy, EstimatedPosesPolicy)
+    assert policy.resting_filter.objects == ("lemon",)  # the estimated pick-and-place target
     assert "this checkpoint reads the cameras" in (dest / "MODEL_CARD.md").read_text()
     again = attach(estimator / ESTIMATOR_FILE, dest, tmp_path / "camera2")  # a new estimator
     assert (again / "MODEL_CARD.md").read_text().count("## Pose estimator (") == 1

@@ -1,0 +1,18 @@
+# Run-time perception of a camera policy: a state policy with a pose_estimator.pt beside it
+# (switchvla/policy/pose_estimation.py). Not stored in checkpoints; every policy that reads
+# the estimator's poses (switchvla, vla_base, vla_base_contact) gets the same.
+#
+# resting_filter (switchvla/policy/resting_filter.py): a resting object's estimate is the mean
+# of its estimates weighed by how far the nearest TCP was, held through the frames where one is
+# near (there the top view is occluded and the estimate follows the hand); raw again once a TCP
+# within grasp_m closes its gripper on it. README, "Resting objects averaged".
+resting_filter:
+  enabled: true
+  objects: picked        # picked: the targets of the scene's pick_place tasks; or a list
+  near_m: 0.15           # a TCP this near: the frame is left out of the mean ...
+  far_m: 0.35            # ... all beyond this: full weight (quadratic between)
+  grasp_m: 0.06          # a TCP this near closing its gripper: the object may be held
+  open_fraction: 0.85    # a gripper under this fraction of its full opening is closing
+  empty_m: 0.005         # a gripper closed under this holds nothing
+  moved_m: 0.06          # raw this far from the mean ...
+  moved_frames: 5        # ... this many frames in a row: the object moved, average anew
