@@ -43,6 +43,9 @@ class StepLog:
     # ... and of its yaw (rad, wrapped to (-pi, pi]): across the fingers a box 6 cm wide and
     # 11 cm long takes 8 cm at 0.2 rad off, the whole opening.
     target_estimate_yaw_error_rad: float | None = None
+    # ... and the estimator's own before the resting filter (perception.resting_filter), when
+    # one is on: what the filter took out.
+    target_raw_estimate_error_m: list[float] | None = None
 
 
 @dataclass
@@ -55,9 +58,11 @@ class Trial:
     collisions: int = 0
 
 
-def _estimate_error(info: dict, obs, target: str) -> tuple[list[float] | None, float | None]:
-    """The estimated target pose minus the true one: position (m) and yaw (rad)."""
-    estimated = (info.get("estimated_poses") or {}).get(target)
+def _estimate_error(
+    info: dict, obs, target: str, key: str = "estimated_poses"
+) -> tuple[list[float] | None, float | None]:
+    """The estimated target pose (`info[key]`) minus the true one: position (m), yaw (rad)."""
+    estimated = (info.get(key) or {}).get(target)
     if estimated is None or target not in obs.object_poses:
         return None, None
     true = obs.object_poses[target]
@@ -98,7 +103,9 @@ def run_trial(
     while not judge.done:
         instruction = judge.instruction
         out = policy.step(obs, instruction)
-        estimate_error, yaw_error = _estimate_error(out.info, obs, judge.current_task.target)
+        target = judge.current_task.target
+        estimate_error, yaw_error = _estimate_error(out.info, obs, target)
+        raw_error, _ = _estimate_error(out.info, obs, target, "raw_estimated_poses")
         seen, obs = obs, env.step(out.action)
         executed = env.target
         if on_frame is not None:
@@ -128,6 +135,7 @@ def run_trial(
             gripper_opening_m=float(obs.joint_positions[gripper]),
             target_estimate_error_m=estimate_error,
             target_estimate_yaw_error_rad=yaw_error,
+            target_raw_estimate_error_m=raw_error,
         )
         trial.log.append(entry)
         if on_step is not None:

@@ -382,8 +382,9 @@ class EstimatedPosesPolicy:
         self.policy, self.reader = policy, reader
         self.simulator_parts = tuple(simulator_parts)
         self.resting_filter = resting_filter
+        self.raw_poses: dict[str, np.ndarray] = {}  # the estimator's, before the filter
 
-    _OWN = ("policy", "reader", "simulator_parts", "resting_filter")
+    _OWN = ("policy", "reader", "simulator_parts", "resting_filter", "raw_poses")
 
     def __getattr__(self, name: str) -> Any:
         """Everything else (ensembler, l_pre, c_pre, predict, ...) is the wrapped policy's."""
@@ -403,6 +404,7 @@ class EstimatedPosesPolicy:
         the resting filter, which keeps state within an episode: one call a frame)."""
         poses = self.reader(observation)
         if self.resting_filter is not None:
+            self.raw_poses = poses
             poses = self.resting_filter(poses, observation.joint_positions)
         for name, pose in poses.items():
             for part in self.simulator_parts:
@@ -424,6 +426,9 @@ class EstimatedPosesPolicy:
         estimate_ms = (time.perf_counter() - started) * 1e3
         output = self.policy.step(estimated, instruction)
         output.info["estimated_poses"] = {name: pose.tolist() for name, pose in poses.items()}
+        if self.resting_filter is not None:
+            raw = self.raw_poses
+            output.info["raw_estimated_poses"] = {n: p.tolist() for n, p in raw.items()}
         output.timing_ms["pose_estimate"] = estimate_ms
         output.timing_ms["step"] = output.timing_ms.get("step", 0.0) + estimate_ms
         return output

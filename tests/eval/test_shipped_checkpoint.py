@@ -67,6 +67,8 @@ def test_the_shipped_checkpoint_starts_its_task_safely(scene):
         assert np.median(np.linalg.norm(errors, axis=1)) < 0.03  # within 3 cm, mostly
         turns = [s.target_estimate_yaw_error_rad for s in trial.log]
         assert all(t is not None and -np.pi <= t <= np.pi for t in turns)
+        assert task.target in policy.resting_filter.objects  # the default filter is on ...
+        assert all(s.target_raw_estimate_error_m is not None for s in trial.log)  # ... logged
 
 
 def test_the_grippers_can_follow_the_newest_chunk_of_a_shipped_checkpoint():

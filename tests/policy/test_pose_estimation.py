@@ -94,6 +94,7 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
     output = policy.step(observation_without_poses(app_config), "pick up lemon place on plate")
     assert np.all(np.isfinite(output.action)) and "pose_estimate" in output.timing_ms
     assert set(output.info["estimated_poses"]) == {"lemon", "plate"}
+    assert set(output.info["raw_estimated_poses"]) == {"lemon", "plate"}  # before the filter
     policy.l_pre = "slide open upper cabinet"  # the wrapped policy's state, as tools set it
     assert policy.policy.l_pre == "slide open upper cabinet" == policy.l_pre
     inputs = policy.observation_inputs(observation_without_poses(app_config))
