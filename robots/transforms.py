@@ -47,18 +47,6 @@ def matrix_to_quat_wxyz(rotation: np.ndarray) -> np.ndarray:
     return quat / np.linalg.norm(quat) * (1 if quat[0] >= 0 else -1)
 
 
-def quat_wxyz_to_matrix(quaternion_wxyz: np.ndarray) -> np.ndarray:
-    """3x3 rotation of a quaternion (w, x, y, z); normalised first."""
-    w, x, y, z = np.asarray(quaternion_wxyz, dtype=float) / np.linalg.norm(quaternion_wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 def quaternion_yaw(quaternion_wxyz: np.ndarray) -> np.ndarray:
     """(..., 4) quaternions (w, x, y, z) -> (...) rotation about the vertical axis, rad."""
     w, x, y, z = np.moveaxis(np.asarray(quaternion_wxyz, dtype=np.float64), -1, 0)

@@ -16,11 +16,10 @@ Each filtered object is in one of two states:
   with every hand away from both, mean the object moved (knocked over, carried on a pushed
   plate): the mean starts again from there.
 - held: a TCP is within `grasp_m` and its gripper closes (opening under `open_fraction` of
-  its range). The object moves rigidly with that TCP from where it rested: the raw estimate
-  there is the hand's (3 cm off at a grasp), and a jump to it while the fingers close moves
-  the arm. A gripper that opens again released the object, which rests where it was put: the
-  mean starts again from there. One that closes to under `empty_m` held nothing: the object
-  still rests where the mean says.
+  its range). The output is the raw estimate, which follows the object in the hand. A
+  gripper that opens again released the object, which rests where it was put: the mean
+  starts again. One that closes to under `empty_m` held nothing: the object still rests
+  where the mean says.
 """
 
 from __future__ import annotations
@@ -31,7 +30,6 @@ from typing import Any
 import numpy as np
 
 from robots.pinocchio_model import RobotKinematics
-from robots.transforms import matrix_to_quat_wxyz, quat_wxyz_to_matrix
 
 #: `objects` value: the targets of the scene's pick-and-place tasks (what a hand picks up).
 PICKED = "picked"
@@ -95,8 +93,6 @@ class _Track:
         self.weight = 0.0
         self.moved = 0
         self.held_by: int | None = None
-        self.in_hand = np.eye(4)  # the object's pose in the holding TCP's frame
-        self.last = np.zeros(7)  # the last output
 
     def restart(self) -> None:
         self.total[:] = 0.0
@@ -143,22 +139,19 @@ class RestingFilter:
         """A new episode: nothing is known about where anything rests."""
         self.tracks = {name: _Track() for name in self.objects}
 
-    def tcp_poses(self, joints: np.ndarray) -> np.ndarray:
-        """(arms, 4, 4) world poses of the TCPs at `joints`."""
-        return self.kinematics.frame_poses(joints, self.kinematics.tcp_frames)
-
     def tcp_positions(self, joints: np.ndarray) -> np.ndarray:
-        return self.tcp_poses(joints)[:, :3, 3]
+        poses = self.kinematics.frame_poses(joints, self.kinematics.tcp_frames)
+        return poses[:, :3, 3]
 
     def __call__(self, raw: dict[str, np.ndarray], joints: np.ndarray) -> dict[str, np.ndarray]:
         joints = np.asarray(joints, dtype=float)
-        tcps = self.tcp_poses(joints)
+        tcps = self.tcp_positions(joints)
         openings = joints[self.gripper_indices]
         out = dict(raw)
         for name in self.objects:
-            track = self.tracks[name]
-            track.last = self._update(track, np.asarray(raw[name], float), tcps, openings)
-            out[name] = track.last.copy()
+            out[name] = self._update(
+                self.tracks[name], np.asarray(raw[name], float), tcps, openings
+            )
         return out
 
     def _update(
@@ -168,27 +161,23 @@ class RestingFilter:
         closing = openings < s.open_fraction * self.gripper_open
         if track.held_by is not None:
             arm = track.held_by
-            if openings[arm] < s.empty_m:  # closed on nothing: it still rests
-                track.held_by = None
-            elif not closing[arm]:  # released: it rests where it was put, seen from there
+            if not closing[arm]:  # released: it rests where it was put
                 track.held_by = None
                 track.restart()
-                return track.last
+            elif openings[arm] < s.empty_m:  # closed on nothing: it still rests
+                track.held_by = None
             else:
-                return pose_from_matrix(tcps[arm] @ track.in_hand)
+                return raw
         estimate = track.mean() if track.weight else raw
-        distances = np.linalg.norm(tcps[:, :3, 3] - estimate[:3], axis=1)
+        distances = np.linalg.norm(tcps - estimate[:3], axis=1)
         grasping = np.flatnonzero((distances < s.grasp_m) & closing & (openings >= s.empty_m))
         if len(grasping):
-            arm = int(grasping[np.argmin(distances[grasping])])
-            track.held_by = arm
-            track.in_hand = np.linalg.inv(tcps[arm]) @ matrix_from_pose(estimate)
-            return estimate
+            track.held_by = int(grasping[np.argmin(distances[grasping])])
+            return raw
         if track.weight and np.linalg.norm(raw[:3] - estimate[:3]) > s.moved_m:
             # An outlier is not averaged in. Away from every hand, enough of them in a row are
             # a move; one that follows a hand (rising with a gripper that missed) is not.
-            to_raw = np.linalg.norm(tcps[:, :3, 3] - raw[:3], axis=1)
-            hands_far = min(distances.min(), to_raw.min())
+            hands_far = min(distances.min(), np.linalg.norm(tcps - raw[:3], axis=1).min())
             track.moved = track.moved + 1 if hands_far > s.near_m else 0
             if track.moved < s.moved_frames:
                 return estimate
@@ -204,18 +193,6 @@ class RestingFilter:
         the estimate follows an arm even 20-30 cm away (README, "Resting objects averaged")."""
         s = self.settings
         return float(np.clip((distance - s.near_m) / (s.far_m - s.near_m), 0.0, 1.0) ** 2)
-
-
-def matrix_from_pose(pose: np.ndarray) -> np.ndarray:
-    """4x4 of a (7,) position + quaternion (w, x, y, z)."""
-    out = np.eye(4)
-    out[:3, :3] = quat_wxyz_to_matrix(pose[3:7])
-    out[:3, 3] = pose[:3]
-    return out
-
-
-def pose_from_matrix(matrix: np.ndarray) -> np.ndarray:
-    return np.concatenate([matrix[:3, 3], matrix_to_quat_wxyz(matrix[:3, :3])])
 
 
 def filtered_objects(

@@ -94,23 +94,16 @@ def test_a_hand_near_holds_the_mean_and_a_closing_hand_takes_the_raw(config, rig
     pulled = pose(rest + [0.03, 0.0, 0.0])
     out = f(frame(pulled), joints)["tissue"]
     np.testing.assert_allclose(out[:3], rest, atol=1e-9)
-    # The gripper closes on it (2.8 cm a finger): held, it moves rigidly with the TCP from
-    # where it rested; the raw estimate (the hand's) is not taken.
+    # The gripper closes on it (2.8 cm a finger): held, the raw estimate follows the hand.
     closed = joints.copy()
     closed[grip] = 0.028
-    np.testing.assert_allclose(f(frame(pulled), closed)["tissue"][:3], rest, atol=1e-9)
+    lifted = pose(rest + [0.0, 0.0, 0.10])
+    assert f.tracks["tissue"].held_by is None
+    np.testing.assert_allclose(f(frame(lifted), closed)["tissue"], lifted)
     assert f.tracks["tissue"].held_by == right
-    lifted = closed.copy()
-    lifted[config.robot.arm_slice(right).start + 3] += 0.3  # the elbow: the TCP moves
-    moved = f.tcp_positions(lifted)[right] - tcp
-    assert np.linalg.norm(moved) > 0.03
-    out = f(frame(pose(rest + [0.0, 0.0, 0.3])), lifted)["tissue"]
-    np.testing.assert_allclose(np.linalg.norm(out[:3] - f.tcp_positions(lifted)[right]), 0.04)
-    np.testing.assert_allclose(np.linalg.norm(out[3:]), 1.0)
+    np.testing.assert_allclose(f(frame(lifted), closed)["tissue"], lifted)
     # Released: it rests where it was put; the mean starts again.
-    opened = lifted.copy()
-    opened[grip] = joints[grip]
-    np.testing.assert_allclose(f(frame(pulled), opened)["tissue"], out)
+    np.testing.assert_allclose(f(frame(lifted), joints)["tissue"], lifted)
     assert f.tracks["tissue"].held_by is None and f.tracks["tissue"].weight == 0
 
 

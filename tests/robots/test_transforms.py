@@ -21,13 +21,3 @@ def test_wrap_angle_gives_the_signed_difference_of_two_headings():
     turns = wrap_angle([0.1, 2 * np.pi + 0.1, -2 * np.pi - 0.1])
     np.testing.assert_allclose(turns, [0.1, 0.1, -0.1])
     np.testing.assert_allclose(wrap_angle(3.0 - (-3.0)), 6.0 - 2 * np.pi)
-
-
-def test_a_quaternion_and_its_matrix_are_one_rotation():
-    from robots.transforms import quat_wxyz_to_matrix
-
-    for rpy in ([0.0, 0.0, 0.7], [0.3, -1.1, 2.5], [np.pi, 0.2, -0.4]):
-        rotation = rpy_matrix(rpy)
-        back = quat_wxyz_to_matrix(matrix_to_quat_wxyz(rotation))
-        np.testing.assert_allclose(back, rotation, atol=1e-12)
-    np.testing.assert_allclose(quat_wxyz_to_matrix([2.0, 0.0, 0.0, 0.0]), np.eye(3))  # scaled
