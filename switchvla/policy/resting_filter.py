@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from robots.pinocchio_model import RobotKinematics
+from switchvla.fields import reject_unknown_fields
 
 #: `objects` value: the targets of the scene's pick-and-place tasks (what a hand picks up).
 PICKED = "picked"
@@ -53,12 +54,8 @@ class RestingFilterSettings:
     @staticmethod
     def from_dict(raw: dict[str, Any] | None) -> RestingFilterSettings:
         raw = dict(raw or {})
+        reject_unknown_fields(raw, RestingFilterSettings, "perception.resting_filter")
         known = {f.name for f in fields(RestingFilterSettings)}
-        unknown = sorted(set(raw) - known)
-        if unknown:
-            raise ValueError(
-                f"perception.resting_filter: unknown fields {unknown}; valid: {sorted(known)}"
-            )
         objects = raw.get("objects", PICKED)
         if not isinstance(objects, str):
             objects = tuple(str(o) for o in objects)

@@ -7,12 +7,13 @@ post-contact after release. Failure causes are named as in the paper's Figure 6.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from enum import IntEnum, StrEnum
 from typing import Any
 
 import numpy as np
 
+from switchvla.fields import reject_unknown_fields
 from switchvla.sim.observation import Observation
 from switchvla.sim.scene_config import SceneConfig
 from switchvla.tasks.spec import TaskSpec
@@ -53,10 +54,7 @@ class Criteria:
     @staticmethod
     def from_dict(raw: dict[str, Any] | None) -> Criteria:
         raw = dict(raw or {})
-        known = {f.name for f in fields(Criteria)}
-        unknown = sorted(set(raw) - known)
-        if unknown:
-            raise ValueError(f"criteria: unknown fields {unknown}; valid: {sorted(known)}")
+        reject_unknown_fields(raw, Criteria, "criteria")
         return Criteria(**raw)
 
 
