@@ -109,6 +109,16 @@ def loop_rate(env, policy, steps: int) -> dict[str, float]:
     }
 
 
+def resting_filter_times(policy, observation, repeats: int = 500) -> dict[str, float] | None:
+    """The resting filter's share of a camera policy's step (None without one): its TCPs'
+    kinematics and the per-object update, on the estimator's poses of `observation`."""
+    resting = getattr(policy, "resting_filter", None)
+    if resting is None:
+        return None
+    poses, joints = policy.reader(observation), observation.joint_positions
+    return summary(time_calls(lambda: resting(poses, joints), repeats))
+
+
 def shipped_replan_every(checkpoint: str | None) -> int:
     """The replan_every a user gets: the checkpoint's, else the policy config's."""
     if checkpoint:
@@ -192,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     result["step_ms_p99"] = default["step_ms_p99"]
     result["step_ms_mean"] = default["step_ms_mean"]
     result["loop_hz"] = result["loop"][f"replan_every_{shipped}"]["loop_hz"]
+    result["resting_filter"] = resting_filter_times(policy, observation)
     if args.florence_steps > 0:
         policy = random_policy("florence2_base", config, 1)
         result["florence2_base"] = step_figures(

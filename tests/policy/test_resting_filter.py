@@ -166,3 +166,16 @@ def test_objects_the_estimator_does_not_estimate_are_refused(config):
     bad = load_config(["scene=workstation2", "perception.resting_filter.objects=[tissue,mug]"])
     with pytest.raises(ValueError, match=r"\['mug'\]: not estimated; valid"):
         resting_filter(bad, ESTIMATED)
+
+
+def test_the_policy_bench_times_the_filter_of_a_camera_policy(rig):
+    from types import SimpleNamespace
+
+    from switchvla.bench.policy import resting_filter_times
+
+    f, joints = rig
+    poses = frame(pose(far_point(f, joints)))
+    camera_policy = SimpleNamespace(reader=lambda obs: poses, resting_filter=f)
+    timed = resting_filter_times(camera_policy, SimpleNamespace(joint_positions=joints), 20)
+    assert timed["n"] == 20 and 0 < timed["median_ms"] <= timed["p99_ms"]
+    assert resting_filter_times(SimpleNamespace(), None) is None  # a policy without one
