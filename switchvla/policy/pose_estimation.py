@@ -406,6 +406,8 @@ class EstimatedPosesPolicy:
         if self.resting_filter is not None:
             self.raw_poses = poses
             poses = self.resting_filter(poses, observation.joint_positions)
+        if self.simulator_parts:  # new arrays: the raw estimates stay as they were logged
+            poses = {name: pose.copy() for name, pose in poses.items()}
         for name, pose in poses.items():
             for part in self.simulator_parts:
                 pose[POSE_PARTS[part]] = observation.object_poses[name][POSE_PARTS[part]]
