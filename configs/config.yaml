@@ -6,6 +6,7 @@ defaults:
   - optional controller: default
   - criteria: default
   - perception: default
+  - recovery: default
   - _self_
 
 seed: 0

@@ -127,6 +127,10 @@ class RobotKinematics:
             [pin.updateFramePlacement(self.model, self.data, f).homogeneous for f in frames]
         )
 
+    def tcp_positions(self, command: np.ndarray) -> np.ndarray:
+        """(arms, 3) world positions of every arm's tool centre point at `command`."""
+        return self.frame_poses(command, self.tcp_frames)[:, :3, 3]
+
     def hand_pose(self, command: np.ndarray, arm_index: int) -> np.ndarray:
         self.forward(command)
         return self.frame_pose(self.hand_frames[arm_index])

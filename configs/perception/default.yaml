@@ -16,3 +16,7 @@ resting_filter:
   empty_m: 0.005         # a gripper closed under this holds nothing
   moved_m: 0.06          # raw this far from the mean ...
   moved_frames: 5        # ... this many frames in a row: the object moved, average anew
+  touch_m: 0.10          # a move needs a cause: a TCP this near since the mean began, or a
+                         # pushed carrier (the plate) under the object that moved moved_m / 2
+  lift_m: 0.02           # held: the mean until the holding TCP has moved this far from where
+                         # it closed, then the raw estimate (it follows the object in the hand)

@@ -40,6 +40,13 @@ def main(argv: list[str] | None = None) -> int:
         help="distinct: every trial of the suite its own seed (object layout); shared: trial k "
         "of every scenario seed base + k (the rule of the figures published before)",
     )
+    parser.add_argument(
+        "--cases",
+        nargs="+",
+        metavar="CASE",
+        help="run only these cases of the suite (none, early, mid, late, long), every trial on "
+        "the layout it has in the whole suite",
+    )
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("overrides", nargs="*", help="hydra overrides")
     args = parser.parse_args(argv)
@@ -62,6 +69,9 @@ def main(argv: list[str] | None = None) -> int:
         )
     except (CheckpointError, ValueError, FileNotFoundError) as error:
         parser.error(str(error))
+    held = sorted({s.case for s in scenarios})
+    if args.cases is not None and not set(args.cases) <= set(held):
+        parser.error(f"--cases {args.cases}: this suite holds the cases {held}")
     args.out.mkdir(parents=True, exist_ok=True)
 
     def save_video(record: dict, frames) -> None:
@@ -92,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
             on_frames=save_video,
             video_trials=args.videos,
             layouts=args.layouts,
+            cases=args.cases,
         )
     except ResumeMismatch as error:
         parser.error(str(error))

@@ -19,7 +19,7 @@ import json
 import multiprocessing as mp
 import re
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict
 from pathlib import Path
@@ -172,14 +172,24 @@ def run_trials(
     on_frames: Callable[[dict, np.ndarray], None] | None = None,
     video_trials: int = 0,
     layouts: str = "distinct",
+    cases: Collection[str] | None = None,
 ) -> list[dict]:
-    """Every (scenario, trial) verdict, from disk where already done, else by running it."""
+    """Every (scenario, trial) verdict, from disk where already done, else by running it.
+    `cases` (e.g. `{"late"}`) runs only the scenarios of those cases, each trial on the layout
+    it has in the whole suite, so a subset's trials are the same trials as the full run's."""
     if layouts not in LAYOUTS:
         raise ValueError(f"layouts {layouts!r} invalid; valid: {list(LAYOUTS)}")
+    if cases is not None:
+        held = sorted({s.case for s in scenarios})
+        unknown = sorted(set(cases) - set(held))
+        if unknown or not cases:
+            raise ValueError(f"cases {sorted(cases)} invalid here; this suite holds {held}")
     records: list[dict] = []
     jobs = []
     identity = policy_identity(policy_spec)
     for i, scenario in enumerate(scenarios):
+        if cases is not None and scenario.case not in cases:
+            continue
         for k in range(trials):
             seed = trial_seed(scenario, i, len(scenarios), k, seed_base, layouts)
             path = trial_path(out, scenario, k)

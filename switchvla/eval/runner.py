@@ -46,6 +46,8 @@ class StepLog:
     # ... and the estimator's own before the resting filter (perception.resting_filter), when
     # one is on: what the filter took out.
     target_raw_estimate_error_m: list[float] | None = None
+    # The arms whose empty grasp recovery.regrasp was reopening this step (RegraspPolicy).
+    regrasp_arms: list[int] | None = None
 
 
 @dataclass
@@ -136,6 +138,7 @@ def run_trial(
             target_estimate_error_m=estimate_error,
             target_estimate_yaw_error_rad=yaw_error,
             target_raw_estimate_error_m=raw_error,
+            regrasp_arms=out.info.get("regrasp_arms"),
         )
         trial.log.append(entry)
         if on_step is not None:

@@ -40,6 +40,7 @@ from switchvla.policy.pose_estimation import (
     PoseReader,
     estimator_beside,
 )
+from switchvla.policy.regrasp import RegraspPolicy, RegraspSettings
 from switchvla.policy.resting_filter import (
     RestingFilter,
     RestingFilterSettings,
@@ -167,9 +168,37 @@ def attached_estimator(file: Path, device: str | torch.device) -> PoseReader | N
 
 def load_policy(
     path: str | Path, config: AppConfig, *, device: str | torch.device | None = None
-) -> SwitchVLAPolicy | EstimatedPosesPolicy:
+) -> SwitchVLAPolicy | EstimatedPosesPolicy | RegraspPolicy:
     """The checkpoint's policy; a state policy with a `pose_estimator.pt` beside it comes
-    wrapped in `EstimatedPosesPolicy` (it then reads the cameras, not the simulator's poses)."""
+    wrapped in `EstimatedPosesPolicy` (it then reads the cameras, not the simulator's poses);
+    either in `RegraspPolicy` unless `recovery.regrasp.enabled` is false."""
+    policy = _load_policy(path, config, device=device)
+    try:
+        return regrasp(config, policy)
+    except ValueError as error:
+        raise CheckpointError(resolve_checkpoint(path), str(error)) from None
+
+
+def regrasp(config: AppConfig, policy: Any) -> Any:
+    """`policy` in the `recovery.regrasp` of the config; `policy` itself if that is off."""
+    settings = RegraspSettings.from_dict((config.raw.get("recovery") or {}).get("regrasp"))
+    if not settings.enabled:
+        return policy
+    robot = config.robot
+    picked = tuple(dict.fromkeys(t.target for t in config.tasks if t.kind == "pick_place"))
+    return RegraspPolicy(
+        policy,
+        settings,
+        picked,
+        RobotKinematics(robot, config.scene.world_from_table),
+        robot.gripper_indices,
+        robot.command_upper[robot.gripper_indices],
+    )
+
+
+def _load_policy(
+    path: str | Path, config: AppConfig, *, device: str | torch.device | None = None
+) -> SwitchVLAPolicy | EstimatedPosesPolicy:
     file = resolve_checkpoint(path)
     checkpoint = read_checkpoint(file)
     device = device or ("cuda" if torch.cuda.is_available() else "cpu")
@@ -217,4 +246,13 @@ def resting_filter(config: AppConfig, estimated: tuple[str, ...]) -> RestingFilt
         RobotKinematics(robot, config.scene.world_from_table),
         robot.gripper_indices,
         robot.command_upper[robot.gripper_indices],
+        carriers=carriers(config, tuple(estimated)),
     )
+
+
+def carriers(config: AppConfig, estimated: tuple[str, ...]) -> dict[str, float]:
+    """The pushed objects (push-task targets) the estimator estimates, each with its footprint
+    radius: what rests on one rides along when it is pushed."""
+    shapes = {o.name: o for o in config.scene.objects}
+    pushed = dict.fromkeys(t.target for t in config.tasks if t.kind == "push")
+    return {n: shapes[n].footprint_radius for n in pushed if n in estimated and n in shapes}

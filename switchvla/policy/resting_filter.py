@@ -13,10 +13,16 @@ Each filtered object is in one of two states:
 - resting: the output is the mean of its estimates, each weighed by how far the nearest TCP
   was (0 within `near_m`, 1 beyond `far_m`; the raw estimate until a frame has weight). A raw
   estimate over `moved_m` from the mean is left out of it; `moved_frames` of them in a row,
-  with every hand away from both, mean the object moved (knocked over, carried on a pushed
-  plate): the mean starts again from there.
+  with every hand away from both, mean the object moved, if something could have moved it
+  since the mean began: a TCP came within `touch_m` (knocked over), or the object rests on a
+  carrier (a pushed object, the plate) that has moved `moved_m / 2`. Then the mean starts
+  again from there; else the estimator is what is off (a plate pushed beside the object, a
+  view it never saw) and the mean holds.
 - held: a TCP is within `grasp_m` and its gripper closes (opening under `open_fraction` of
-  its range). The output is the raw estimate, which follows the object in the hand. A
+  its range). Until that TCP has moved `lift_m` from where it closed, the object is still
+  where it rested, between the fingers: the output stays the mean (the raw estimate, over
+  the closing hand, is 2-4 cm off, and a policy shown its object beside its closed hand
+  lets go again). Then the output is the raw estimate, which follows the object in the hand. A
   gripper that opens again released the object, which rests where it was put: the mean
   starts again. One that closes to under `empty_m` held nothing: the object still rests
   where the mean says.
@@ -50,6 +56,8 @@ class RestingFilterSettings:
     empty_m: float = 0.005
     moved_m: float = 0.06
     moved_frames: int = 5
+    touch_m: float = 0.10
+    lift_m: float = 0.02
 
     @staticmethod
     def from_dict(raw: dict[str, Any] | None) -> RestingFilterSettings:
@@ -72,7 +80,15 @@ class RestingFilterSettings:
                 if name in raw
             },
         )
-        for name in ("near_m", "grasp_m", "empty_m", "moved_m", "moved_frames"):
+        for name in (
+            "near_m",
+            "grasp_m",
+            "empty_m",
+            "moved_m",
+            "moved_frames",
+            "touch_m",
+            "lift_m",
+        ):
             if not getattr(settings, name) > 0:
                 raise ValueError(f"perception.resting_filter.{name} must be > 0")
         if not settings.far_m > settings.near_m:
@@ -90,11 +106,16 @@ class _Track:
         self.weight = 0.0
         self.moved = 0
         self.held_by: int | None = None
+        self.closed_at: np.ndarray | None = None  # where the holding TCP was when it closed
+        self.touched = False  # a TCP came within touch_m since the mean began
+        self.carriers: dict[str, np.ndarray] = {}  # where each carrier was when it began
 
     def restart(self) -> None:
         self.total[:] = 0.0
         self.weight = 0.0
         self.moved = 0
+        self.touched = False
+        self.carriers = {}
 
     def mean(self) -> np.ndarray:
         pose = self.total / self.weight
@@ -114,7 +135,8 @@ class RestingFilter:
 
     `objects`: the filtered objects (the rest pass through); `kinematics`: the robot's model,
     for its TCPs; `gripper_indices` / `gripper_open`: each arm's gripper entry of the joints
-    and its fully open value."""
+    and its fully open value; `carriers`: objects that others can rest on and ride with (the
+    targets of push tasks), each with the radius it carries within."""
 
     def __init__(
         self,
@@ -123,9 +145,11 @@ class RestingFilter:
         kinematics: RobotKinematics,
         gripper_indices: list[int],
         gripper_open: np.ndarray,
+        carriers: dict[str, float] | None = None,
     ) -> None:
         self.settings = settings
         self.objects = tuple(objects)
+        self.carriers = {n: float(r) for n, r in (carriers or {}).items() if n not in objects}
         self.kinematics = kinematics
         self.gripper_indices = list(gripper_indices)
         self.gripper_open = np.asarray(gripper_open, dtype=float)
@@ -137,22 +161,40 @@ class RestingFilter:
         self.tracks = {name: _Track() for name in self.objects}
 
     def tcp_positions(self, joints: np.ndarray) -> np.ndarray:
-        poses = self.kinematics.frame_poses(joints, self.kinematics.tcp_frames)
-        return poses[:, :3, 3]
+        return self.kinematics.tcp_positions(joints)
 
     def __call__(self, raw: dict[str, np.ndarray], joints: np.ndarray) -> dict[str, np.ndarray]:
         joints = np.asarray(joints, dtype=float)
         tcps = self.tcp_positions(joints)
         openings = joints[self.gripper_indices]
+        carriers = {n: np.asarray(raw[n][:2], float) for n in self.carriers if n in raw}
         out = dict(raw)
         for name in self.objects:
             out[name] = self._update(
-                self.tracks[name], np.asarray(raw[name], float), tcps, openings
+                self.tracks[name], np.asarray(raw[name], float), tcps, openings, carriers
             )
         return out
 
+    def _carried(self, track: _Track, carriers: dict[str, np.ndarray]) -> bool:
+        """The object rested on a carrier (within its radius of where the carrier was when the
+        mean began) that has moved since: it may have ridden along."""
+        if not track.weight:
+            return False
+        here = track.mean()[:2]
+        return any(
+            np.linalg.norm(here - start) < self.carriers[name]
+            and np.linalg.norm(carriers[name] - start) > self.settings.moved_m / 2
+            for name, start in track.carriers.items()
+            if name in carriers
+        )
+
     def _update(
-        self, track: _Track, raw: np.ndarray, tcps: np.ndarray, openings: np.ndarray
+        self,
+        track: _Track,
+        raw: np.ndarray,
+        tcps: np.ndarray,
+        openings: np.ndarray,
+        carriers: dict[str, np.ndarray],
     ) -> np.ndarray:
         s = self.settings
         closing = openings < s.open_fraction * self.gripper_open
@@ -163,6 +205,8 @@ class RestingFilter:
                 track.restart()
             elif openings[arm] < s.empty_m:  # closed on nothing: it still rests
                 track.held_by = None
+            elif track.weight and np.linalg.norm(tcps[arm] - track.closed_at) < s.lift_m:
+                return track.mean()  # closed on it, not yet lifted: where it rested
             else:
                 return raw
         estimate = track.mean() if track.weight else raw
@@ -170,18 +214,24 @@ class RestingFilter:
         grasping = np.flatnonzero((distances < s.grasp_m) & closing & (openings >= s.empty_m))
         if len(grasping):
             track.held_by = int(grasping[np.argmin(distances[grasping])])
-            return raw
+            track.closed_at = tcps[track.held_by].copy()
+            return estimate
+        track.touched = track.touched or bool(distances.min() < s.touch_m)
         if track.weight and np.linalg.norm(raw[:3] - estimate[:3]) > s.moved_m:
             # An outlier is not averaged in. Away from every hand, enough of them in a row are
-            # a move; one that follows a hand (rising with a gripper that missed) is not.
+            # a move; one that follows a hand (rising with a gripper that missed) is not, nor
+            # are they where nothing could have moved the object.
             hands_far = min(distances.min(), np.linalg.norm(tcps - raw[:3], axis=1).min())
             track.moved = track.moved + 1 if hands_far > s.near_m else 0
-            if track.moved < s.moved_frames:
+            movable = track.touched or self._carried(track, carriers)
+            if track.moved < s.moved_frames or not movable:
                 return estimate
             track.restart()
         track.moved = 0
         weight = self.frame_weight(distances.min())
         if weight > 0:
+            if not track.weight:
+                track.carriers = dict(carriers)
             track.add(raw, weight)
         return track.mean() if track.weight else raw
 

@@ -39,6 +39,24 @@ def test_a_stored_trial_of_another_seed_rule_is_refused(tmp_path):
         run_trials([], "scripted", SUITE, 1, tmp_path, layouts="mixed")
 
 
+def test_a_subset_of_cases_runs_each_trial_on_its_seed_in_the_whole_suite(tmp_path):
+    from switchvla.eval.scenario import Switch
+
+    suite = [
+        Scenario("a:early", ("lemon_to_plate", "coke_to_plate"), (Switch("early"),)),
+        Scenario("a:late", ("lemon_to_plate", "coke_to_plate"), (Switch("late"),)),
+    ]
+    for k in range(2):  # stored as the whole suite's run left them: seeds 1001 and 1003
+        seed = trial_seed(suite[1], 1, 2, k, 1000, "distinct")
+        write_json(
+            trial_path(tmp_path, suite[1], k), {"scenario": "a:late", "trial": k, "seed": seed}
+        )
+    records = run_trials([], "scripted", suite, 2, tmp_path, cases={"late"})
+    assert sorted(r["seed"] for r in records) == [1001, 1003]  # nothing run, nothing refused
+    with pytest.raises(ValueError, match=r"cases \['mid'\] invalid here; this suite holds"):
+        run_trials([], "scripted", suite, 2, tmp_path, cases={"mid"})
+
+
 def test_a_stored_trial_of_another_policy_is_refused(tmp_path):
     """Same seeds, another checkpoint (or the same folder name over new weights): refused."""
     write_json(

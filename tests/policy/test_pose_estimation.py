@@ -26,6 +26,7 @@ from switchvla.policy.pose_estimation import (
     train,
     unit_quaternions,
 )
+from switchvla.policy.regrasp import RegraspPolicy
 from switchvla.sim.observation import Observation
 from switchvla.train import main as train_policy
 from tests.policy.test_checkpoint import observation
@@ -85,7 +86,7 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
     dest = attach(estimator / ESTIMATOR_FILE, tmp_path / "state", tmp_path / "camera")
     app_config = load_config(["scene=workstation1"])
     policy = load_policy(dest, app_config, device="cpu")
-    assert isinstance(policy, EstimatedPosesPolicy)
+    assert isinstance(policy, RegraspPolicy) and isinstance(policy.policy, EstimatedPosesPolicy)
     assert policy.resting_filter.objects == ("lemon",)  # the estimated pick-and-place target
     assert "this checkpoint reads the cameras" in (dest / "MODEL_CARD.md").read_text()
     again = attach(estimator / ESTIMATOR_FILE, dest, tmp_path / "camera2")  # a new estimator
@@ -96,7 +97,7 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
     assert set(output.info["estimated_poses"]) == {"lemon", "plate"}
     assert set(output.info["raw_estimated_poses"]) == {"lemon", "plate"}  # before the filter
     policy.l_pre = "slide open upper cabinet"  # the wrapped policy's state, as tools set it
-    assert policy.policy.l_pre == "slide open upper cabinet" == policy.l_pre
+    assert policy.policy.policy.l_pre == "slide open upper cabinet" == policy.l_pre
     inputs = policy.observation_inputs(observation_without_poses(app_config))
     assert torch.isfinite(inputs.object_poses).all()
     no_cameras = load_config(["scene=workstation1", "sim.render=false"])

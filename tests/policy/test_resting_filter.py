@@ -82,7 +82,7 @@ def test_far_from_the_hands_the_estimates_are_averaged(rig):
     assert abs(yaw - 0.3) < 0.03
 
 
-def test_a_hand_near_holds_the_mean_and_a_closing_hand_takes_the_raw(config, rig):
+def test_a_hand_near_holds_the_mean_and_a_lifting_hand_takes_the_raw(config, rig):
     f, joints = rig
     right = config.robot.arm_index("right")
     grip = config.robot.gripper_indices[right]
@@ -94,16 +94,23 @@ def test_a_hand_near_holds_the_mean_and_a_closing_hand_takes_the_raw(config, rig
     pulled = pose(rest + [0.03, 0.0, 0.0])
     out = f(frame(pulled), joints)["tissue"]
     np.testing.assert_allclose(out[:3], rest, atol=1e-9)
-    # The gripper closes on it (2.8 cm a finger): held, the raw estimate follows the hand.
+    # The gripper closes on it (2.8 cm a finger): held, but until the hand has moved it is
+    # where it rested, whatever the estimate over the closing hand says.
     closed = joints.copy()
     closed[grip] = 0.028
-    lifted = pose(rest + [0.0, 0.0, 0.10])
     assert f.tracks["tissue"].held_by is None
-    np.testing.assert_allclose(f(frame(lifted), closed)["tissue"], lifted)
+    np.testing.assert_allclose(f(frame(pulled), closed)["tissue"][:3], rest, atol=1e-9)
     assert f.tracks["tissue"].held_by == right
-    np.testing.assert_allclose(f(frame(lifted), closed)["tissue"], lifted)
+    np.testing.assert_allclose(f(frame(pulled), closed)["tissue"][:3], rest, atol=1e-9)
+    # Lifted (the hand 2 cm or more from where it closed): the raw estimate follows the hand.
+    lifted_joints = swung_away(config, f, joints, rest)
+    lifted_joints[grip] = 0.028
+    lifted = pose(f.tcp_positions(lifted_joints)[right] + [0.0, 0.0, -0.04])
+    np.testing.assert_allclose(f(frame(lifted), lifted_joints)["tissue"], lifted)
     # Released: it rests where it was put; the mean starts again.
-    np.testing.assert_allclose(f(frame(lifted), joints)["tissue"], lifted)
+    released = lifted_joints.copy()
+    released[grip] = joints[grip]
+    np.testing.assert_allclose(f(frame(lifted), released)["tissue"], lifted)
     assert f.tracks["tissue"].held_by is None and f.tracks["tissue"].weight == 0
 
 
@@ -129,16 +136,53 @@ def test_a_gripper_closed_on_nothing_leaves_the_object_where_it_rests(config, ri
     np.testing.assert_allclose(out[:3], rest, atol=1e-9)
 
 
-def test_an_object_that_moved_far_from_the_hands_is_averaged_anew(rig):
+def moves(f, joints, first, tissue_to, plate_from, plate_to, frames: int = 8) -> list:
+    """Rest the tissue at `first` for 10 frames, then estimate it at `tissue_to` with the
+    plate estimated at `plate_to` instead of `plate_from`: the filter's outputs."""
+    for _ in range(10):
+        f(frame(pose(first), pose(plate_from)), joints)
+    return [f(frame(pose(tissue_to), pose(plate_to)), joints)["tissue"][:3] for _ in range(frames)]
+
+
+def test_an_object_on_a_pushed_plate_is_averaged_anew(rig):
+    f, joints = rig
+    assert f.carriers == {"plate": pytest.approx(0.12)}  # push_plate's target, its radius
+    first = far_point(f, joints)
+    shift = np.array([0.0, 0.10, 0.0])
+    under = first + [0.05, 0.0, -0.01]  # the tissue rests on the plate, 5 cm off its centre
+    outputs = moves(f, joints, first, first + shift, under, under + shift)
+    np.testing.assert_allclose(outputs[0], first, atol=1e-9)  # one frame is not a move
+    np.testing.assert_allclose(outputs[-1], first + shift, atol=1e-9)
+    assert f.tracks["tissue"].weight < 8
+
+
+def test_estimates_that_jump_with_nothing_to_move_the_object_leave_the_mean(rig):
+    """The plate pushed beside the tissue (not under it), no hand near: the estimator is off."""
     f, joints = rig
     first = far_point(f, joints)
-    for _ in range(10):
-        f(frame(pose(first)), joints)
-    moved = first + [0.0, 0.10, 0.0]  # carried on a pushed plate, say
-    outputs = [f(frame(pose(moved)), joints)["tissue"][:3] for _ in range(8)]
-    np.testing.assert_allclose(outputs[0], first, atol=1e-9)  # one frame is not a move
-    np.testing.assert_allclose(outputs[-1], moved, atol=1e-9)
-    assert f.tracks["tissue"].weight < 8
+    beside = first + [0.0, -0.30, -0.01]
+    outputs = moves(f, joints, first, first + [0.0, 0.10, 0.0], beside, beside + [0.0, 0.1, 0.0])
+    np.testing.assert_allclose(outputs[-1], first, atol=1e-9)
+
+
+def test_an_object_a_hand_came_near_may_have_been_knocked(config, rig):
+    f, joints = rig
+    tcp = f.tcp_positions(joints)[1]
+    first = tcp + [0.0, 0.0, -0.08]  # 8 cm under the right TCP at home: within touch_m
+    away = swung_away(config, f, joints, first)
+    for _ in range(10):  # rests with the hands 20 cm away (small weights)
+        f(frame(pose(first)), away)
+    assert not f.tracks["tissue"].touched
+    f(frame(pose(first)), joints)  # the hand comes by
+    assert f.tracks["tissue"].touched
+    tcps = f.tcp_positions(away)
+    knocked = next(
+        first + d
+        for d in ([0.0, 0.1, 0.0], [0.0, -0.1, 0.0], [0.1, 0.0, 0.0], [-0.1, 0.0, 0.0])
+        if np.linalg.norm(tcps - (first + d), axis=1).min() > 0.16
+    )
+    outputs = [f(frame(pose(knocked)), away)["tissue"][:3] for _ in range(8)]
+    np.testing.assert_allclose(outputs[-1], knocked, atol=1e-9)
 
 
 def test_reset_forgets_the_episode(rig):
@@ -154,6 +198,7 @@ def test_reset_forgets_the_episode(rig):
         ({"radius": 1.0}, r"unknown fields \['radius'\]"),
         ({"objects": "all"}, "'picked' or a list"),
         ({"near_m": 0.0}, "near_m must be > 0"),
+        ({"touch_m": -0.1}, "touch_m must be > 0"),
         ({"open_fraction": 1.5}, r"open_fraction must be in \(0, 1\)"),
     ],
 )
