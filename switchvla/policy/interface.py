@@ -6,7 +6,7 @@ A new instruction may arrive at any step: the policy sees it as a changed `instr
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -28,3 +28,22 @@ class Policy(Protocol):
     def reset(self) -> None: ...
 
     def step(self, observation: Observation, instruction: str) -> PolicyOutput: ...
+
+
+class PolicyWrapper:
+    """A policy around another (`self.policy`) that adds one thing at run time. Attributes
+    not in `_OWN` are the wrapped policy's, read and set: `wrapper.l_pre = x` sets the wrapped
+    policy's state, as tools and tests do on a bare policy."""
+
+    _OWN: tuple[str, ...] = ("policy",)
+
+    def __getattr__(self, name: str) -> Any:
+        if name in self._OWN:  # not set yet (copy, unpickling): no recursion
+            raise AttributeError(name)
+        return getattr(self.policy, name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in self._OWN:
+            object.__setattr__(self, name, value)
+        else:
+            setattr(self.policy, name, value)

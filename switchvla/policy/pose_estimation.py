@@ -45,7 +45,7 @@ from switchvla.policy.data import split_episodes
 from switchvla.policy.frame_cache import open_frame_caches
 from switchvla.policy.hand_frames import HandFrames, wrist_arm_name
 from switchvla.policy.images import PixelNormalizer, resize_frames
-from switchvla.policy.interface import PolicyOutput
+from switchvla.policy.interface import PolicyOutput, PolicyWrapper
 from switchvla.policy.keypoints import KeypointEncoder
 from switchvla.policy.modeling_switchvla import POSE_DIM
 from switchvla.policy.normalization import NormStats
@@ -355,7 +355,7 @@ class PoseReader:
 POSE_PARTS = {"position": slice(0, 3), "orientation": slice(3, 7)}
 
 
-class EstimatedPosesPolicy:
+class EstimatedPosesPolicy(PolicyWrapper):
     """A state-observation policy that sees the estimator's poses, never the simulator's.
 
     `simulator_parts` (a diagnostic, `+policy.simulator_pose_parts=[position]`): those parts of
@@ -385,19 +385,6 @@ class EstimatedPosesPolicy:
         self.raw_poses: dict[str, np.ndarray] = {}  # the estimator's, before the filter
 
     _OWN = ("policy", "reader", "simulator_parts", "resting_filter", "raw_poses")
-
-    def __getattr__(self, name: str) -> Any:
-        """Everything else (ensembler, l_pre, c_pre, predict, ...) is the wrapped policy's."""
-        if name in self._OWN:  # not set yet (copy, unpickling): no recursion
-            raise AttributeError(name)
-        return getattr(self.policy, name)
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        """... and so is its state: `wrapper.l_pre = x` sets the wrapped policy's."""
-        if name in self._OWN:
-            object.__setattr__(self, name, value)
-        else:
-            setattr(self.policy, name, value)
 
     def observed(self, observation: Observation) -> Observation:
         """The observation with the estimator's poses in place of the simulator's (through

@@ -25,7 +25,7 @@ import numpy as np
 
 from robots.pinocchio_model import RobotKinematics
 from switchvla.fields import reject_unknown_fields
-from switchvla.policy.interface import PolicyOutput
+from switchvla.policy.interface import PolicyOutput, PolicyWrapper
 from switchvla.sim.observation import Observation
 
 
@@ -70,7 +70,7 @@ class _Arm:
         self.open_steps = 0  # steps open since the reopening began
 
 
-class RegraspPolicy:
+class RegraspPolicy(PolicyWrapper):
     """`policy` with empty grasps reopened. Everything else is the wrapped policy's.
 
     `picked`: the objects a hand picks (pick-and-place targets); `kinematics`: the robot's
@@ -96,17 +96,6 @@ class RegraspPolicy:
         self.gripper_indices = list(gripper_indices)
         self.gripper_open = np.asarray(gripper_open, dtype=float)
         self.reset_state()
-
-    def __getattr__(self, name: str) -> Any:
-        if name in self._OWN:  # not set yet (copy, unpickling): no recursion
-            raise AttributeError(name)
-        return getattr(self.policy, name)
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in self._OWN:
-            object.__setattr__(self, name, value)
-        else:
-            setattr(self.policy, name, value)
 
     def reset_state(self) -> None:
         self.arms = [_Arm() for _ in self.gripper_indices]
