@@ -77,7 +77,7 @@ class RegraspPolicy(PolicyWrapper):
     model, for its TCPs; `gripper_indices` / `gripper_open`: each arm's gripper entry of the
     joints and the action, and its fully open command."""
 
-    _OWN = ("policy", "settings", "picked", "kinematics", "gripper_indices", "gripper_open",
+    _OWN = ("policy", "regrasp_settings", "picked", "kinematics", "gripper_indices", "gripper_open",
             "arms", "retries", "instruction")  # fmt: skip
 
     def __init__(
@@ -90,7 +90,7 @@ class RegraspPolicy(PolicyWrapper):
         gripper_open: np.ndarray,
     ) -> None:
         self.policy = policy
-        self.settings = settings
+        self.regrasp_settings = settings
         self.picked = tuple(picked)
         self.kinematics = kinematics
         self.gripper_indices = list(gripper_indices)
@@ -121,7 +121,7 @@ class RegraspPolicy(PolicyWrapper):
         joints = np.asarray(observation.joint_positions, dtype=float)
         tcps = self.kinematics.tcp_positions(joints)
         action = np.array(output.action, dtype=float)
-        s = self.settings
+        s = self.regrasp_settings
         reopened = []
         for k, (arm, g) in enumerate(zip(self.arms, self.gripper_indices, strict=True)):
             if not arm.reopening:

@@ -99,7 +99,7 @@ def test_retries_are_bounded_per_instruction(config, rig):
     policy, closed = rig
     g = config.robot.gripper_indices[1]
     near = right_tcp(policy, closed) + [0.0, 0.0, -0.03]
-    limit = policy.settings.max_retries
+    limit = policy.regrasp_settings.max_retries
     tries = 0
     for _ in range(limit + 2):
         commands = [
