@@ -56,7 +56,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--policy {args.policy!r}: no such checkpoint (or use 'scripted')")
 
     from switchvla.eval import report
-    from switchvla.eval.evaluate import ResumeMismatch, evaluation_setup, run_trials, summarize
+    from switchvla.eval.evaluate import (
+        ResumeMismatch,
+        check_cases,
+        evaluation_setup,
+        run_trials,
+        summarize,
+    )
     from switchvla.eval.overlay import annotate
     from switchvla.io_utils import write_json
     from switchvla.policy.checkpoint import CheckpointError
@@ -69,9 +75,10 @@ def main(argv: list[str] | None = None) -> int:
         )
     except (CheckpointError, ValueError, FileNotFoundError) as error:
         parser.error(str(error))
-    held = sorted({s.case for s in scenarios})
-    if args.cases is not None and not set(args.cases) <= set(held):
-        parser.error(f"--cases {args.cases}: this suite holds the cases {held}")
+    try:
+        check_cases(scenarios, args.cases)
+    except ValueError as error:
+        parser.error(f"--cases: {error}")
     args.out.mkdir(parents=True, exist_ok=True)
 
     def save_video(record: dict, frames) -> None:

@@ -161,6 +161,15 @@ def _run(job: tuple[Scenario, int, int, bool]) -> dict:
     return record
 
 
+def check_cases(scenarios: list[Scenario], cases: Collection[str] | None) -> None:
+    """`cases` (None: all) must be cases the scenarios hold; a ValueError names those."""
+    if cases is None:
+        return
+    held = sorted({s.case for s in scenarios})
+    if not cases or set(cases) - set(held):
+        raise ValueError(f"cases {sorted(cases)} invalid here; this suite holds {held}")
+
+
 def run_trials(
     overrides: list[str],
     policy_spec: str,
@@ -179,11 +188,7 @@ def run_trials(
     it has in the whole suite, so a subset's trials are the same trials as the full run's."""
     if layouts not in LAYOUTS:
         raise ValueError(f"layouts {layouts!r} invalid; valid: {list(LAYOUTS)}")
-    if cases is not None:
-        held = sorted({s.case for s in scenarios})
-        unknown = sorted(set(cases) - set(held))
-        if unknown or not cases:
-            raise ValueError(f"cases {sorted(cases)} invalid here; this suite holds {held}")
+    check_cases(scenarios, cases)
     records: list[dict] = []
     jobs = []
     identity = policy_identity(policy_spec)

@@ -45,6 +45,7 @@ from switchvla.policy.resting_filter import (
     RestingFilter,
     RestingFilterSettings,
     filtered_objects,
+    picked_objects,
 )
 from switchvla.sim.scene_config import CameraConfig
 
@@ -185,11 +186,10 @@ def regrasp(config: AppConfig, policy: Any) -> Any:
     if not settings.enabled:
         return policy
     robot = config.robot
-    picked = tuple(dict.fromkeys(t.target for t in config.tasks if t.kind == "pick_place"))
     return RegraspPolicy(
         policy,
         settings,
-        picked,
+        picked_objects(config.tasks),
         RobotKinematics(robot, config.scene.world_from_table),
         robot.gripper_indices,
         robot.command_upper[robot.gripper_indices],

@@ -18,13 +18,13 @@ the policy approaches. At most `max_retries` a step's instruction.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from robots.pinocchio_model import RobotKinematics
-from switchvla.fields import reject_unknown_fields
+from switchvla.fields import typed_fields
 from switchvla.policy.interface import PolicyOutput, PolicyWrapper
 from switchvla.sim.observation import Observation
 
@@ -43,14 +43,7 @@ class RegraspSettings:
 
     @staticmethod
     def from_dict(raw: dict[str, Any] | None) -> RegraspSettings:
-        raw = dict(raw or {})
-        reject_unknown_fields(raw, RegraspSettings, "recovery.regrasp")
-        values = {
-            f.name: (bool if f.name == "enabled" else type(f.default))(raw[f.name])
-            for f in fields(RegraspSettings)
-            if f.name in raw
-        }
-        settings = RegraspSettings(**values)
+        settings = RegraspSettings(**typed_fields(raw or {}, RegraspSettings, "recovery.regrasp"))
         for name in ("empty_m", "near_m", "confirm_steps", "open_steps"):
             if not getattr(settings, name) > 0:
                 raise ValueError(f"recovery.regrasp.{name} must be > 0")

@@ -30,13 +30,13 @@ Each filtered object is in one of two states:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from robots.pinocchio_model import RobotKinematics
-from switchvla.fields import reject_unknown_fields
+from switchvla.fields import typed_fields
 
 #: `objects` value: the targets of the scene's pick-and-place tasks (what a hand picks up).
 PICKED = "picked"
@@ -62,8 +62,7 @@ class RestingFilterSettings:
     @staticmethod
     def from_dict(raw: dict[str, Any] | None) -> RestingFilterSettings:
         raw = dict(raw or {})
-        reject_unknown_fields(raw, RestingFilterSettings, "perception.resting_filter")
-        known = {f.name for f in fields(RestingFilterSettings)}
+        values = typed_fields(raw, RestingFilterSettings, "perception.resting_filter", ("objects",))
         objects = raw.get("objects", PICKED)
         if not isinstance(objects, str):
             objects = tuple(str(o) for o in objects)
@@ -71,15 +70,7 @@ class RestingFilterSettings:
             raise ValueError(
                 f"perception.resting_filter.objects {objects!r}: {PICKED!r} or a list of objects"
             )
-        settings = RestingFilterSettings(
-            enabled=bool(raw.get("enabled", True)),
-            objects=objects,
-            **{
-                name: type(getattr(RestingFilterSettings, name))(raw[name])
-                for name in known - {"enabled", "objects"}
-                if name in raw
-            },
-        )
+        settings = RestingFilterSettings(objects=objects, **values)
         for name in (
             "near_m",
             "grasp_m",
@@ -242,14 +233,18 @@ class RestingFilter:
         return float(np.clip((distance - s.near_m) / (s.far_m - s.near_m), 0.0, 1.0) ** 2)
 
 
+def picked_objects(tasks: tuple[Any, ...]) -> tuple[str, ...]:
+    """The targets of the pick-and-place tasks, in task order: what a hand picks up."""
+    return tuple(dict.fromkeys(t.target for t in tasks if t.kind == "pick_place"))
+
+
 def filtered_objects(
     settings: RestingFilterSettings, tasks: tuple[Any, ...], estimated: tuple[str, ...]
 ) -> tuple[str, ...]:
     """The objects `settings.objects` names (`picked`: those of the pick-and-place targets of
     `tasks` that the estimator estimates), checked against what the estimator estimates."""
     if settings.objects == PICKED:
-        picked = (t.target for t in tasks if t.kind == "pick_place")
-        return tuple(n for n in dict.fromkeys(picked) if n in estimated)
+        return tuple(n for n in picked_objects(tasks) if n in estimated)
     names = tuple(settings.objects)
     unknown = [n for n in names if n not in estimated]
     if unknown:
