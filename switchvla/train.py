@@ -1,6 +1,11 @@
 """Train a SwitchVLA policy: `python -m switchvla.train scene=workstation1 policy=switchvla
 dataset=DIR [train=cpu] [policy.model=cpu] [train.steps=300] ...` (hydra overrides).
 
+`python -m switchvla.train recipe=workstation1` makes a shipped checkpoint from nothing: every
+stage of `configs/recipe/workstation1.yaml` (collect, train, estimator, ship, attach), resuming
+after a kill; `recipe.params.state_steps=20` and the like override it, `recipe.dry_run=true`
+prints the commands (switchvla/training/recipe.py).
+
 `dataset=[DIR1,DIR2]` trains one policy on several datasets, e.g. both workstations' (switch
 samples pair tasks of one scene; the checkpoint serves every scene it was trained on).
 
@@ -315,6 +320,10 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] in ("-h", "--help"):
         print(__doc__)
         return 0
+    if any(arg.startswith("recipe=") for arg in argv):
+        from switchvla.training import recipe
+
+        return recipe.main(argv)
     raw = compose_config(prepare_overrides(argv))
     if not raw.get("dataset"):
         raise SystemExit("dataset=DIR is required (a LeRobot-layout dataset folder)")

@@ -6,7 +6,7 @@ model: cpu
 # Field overrides of the preset, e.g. {chunk_size: 100, text: {d_model: 256}}.
 model_overrides: {}
 # rgb: camera images (DaViT tokens); state: privileged object poses (fast experiments).
-observation: rgb
+observation: state
 # With observation state: a pose_estimator.pt (switchvla.policy.pose_estimation) whose poses,
 # read off the images, the policy trains on in place of the recorded ones; null: recorded.
 pose_estimator: null
@@ -21,7 +21,7 @@ use_behavior: true
 # Probability of a forward sample; the rest are rollback (in contact) or advance (not). With
 # a fixed budget every switch sample is a forward sample less: the shipped checkpoints were
 # trained with 0.7 (workstation1) and 0.95 (workstation2, where 0.7 cost the sandwich grasp).
-p_cur: 0.5
+p_cur: 0.7
 # Episode frames after the robot is back within this of its start pose are not sampled
 # (null: all frames): at home, 'done, stay' and 'start, go' differ only by a few pixels.
 rest_tolerance: 0.05

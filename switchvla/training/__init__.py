@@ -1,0 +1,1 @@
+"""Training: the trainer's pieces, the pose estimator's trainer, checkpoints, recipes."""
