@@ -3,8 +3,12 @@
 Each control step it solves
 
     minimise   1/2 (dq - dq_p)^T W (dq - dq_p)        dq_p = proposal - current
-    subject to position, velocity, acceleration and gripper bounds (`control.limits`)
+    subject to the bounds of the listed limits            (`SafetyFilterConfig.limits`)
                collision rows  -J_d dq <= k (d - d_min)   (`CollisionLimit`)
+
+By default the limits are position, velocity, acceleration and gripper bounds; each is one
+module of `control.limits` implementing `control.limits.limit`, built through the registry
+`control.limits.registry`, so a new limit is one module and one config entry.
 
 and returns current + dq. Bounds alone are solved exactly by clipping (W is diagonal), so the QP
 solver only runs when a collision row binds. Rows are made only for pairs that need them: within
@@ -38,18 +42,16 @@ braking from the last step's velocity within the acceleration limit, and says wh
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
-from control.limits.acceleration_limit import AccelerationLimit
 from control.limits.collision_limit import CollisionLimit
-from control.limits.configuration_limit import ConfigurationLimit
 from control.limits.constraint import Bounds, Constraint
-from control.limits.gripper_limit import GripperLimit
-from control.limits.velocity_limit import VelocityLimit
+from control.limits.limit import BoundsLimit, RowsLimit
+from control.limits.registry import DEFAULT_LIMITS, build_limits
 from control.proximity import PairDistances, Proximity
 from control.qp import solve_closest
 from control.safety_filter_config import SafetyFilterConfig
@@ -155,8 +157,8 @@ class SafetyFilter:
     tracks the target before it, to know the last step's velocity.
     """
 
-    #: Order of the stacked bounds inside a step (and of the names in reports).
-    LIMITS = ("position", "velocity", "acceleration", "gripper")
+    #: The default limits (`SafetyFilterConfig.limits`); an instance stacks `limit_names`.
+    LIMITS = DEFAULT_LIMITS
 
     def __init__(self, kinematics: RobotKinematics, config: SafetyFilterConfig | None = None):
         self.config = config = config or SafetyFilterConfig()
@@ -165,22 +167,29 @@ class SafetyFilter:
         n = self.n = robot.command_dim
         arms = np.concatenate([np.arange(n)[robot.arm_slice(i)] for i in range(robot.n_arms)])
         grippers = np.array(robot.gripper_indices)
-        dt = config.dt
         self.lower, self.upper = robot.command_lower.copy(), robot.command_upper.copy()
-        acceleration = config.command_acceleration(robot)  # also validates its length
-        self.velocity_limit = VelocityLimit(
-            robot.command_velocity_limit, dt, arms, config.velocity_factor
-        )
-        self.acceleration_limit = AccelerationLimit(acceleration, dt, arms)
-        self.configuration_limit = ConfigurationLimit(
-            self.lower,
-            self.upper,
-            arms,
-            config.position_margin,
-            deceleration=self.acceleration_limit.max_change,
-            max_step=self.velocity_limit.max_step[arms],
-        )
-        self.gripper_limit = GripperLimit(self.lower, self.upper, grippers)
+        #: The listed limits by name, in the config's order.
+        self.limits = build_limits(robot, config)
+        # The limits with a part beyond their bounds: the last step is kept within the velocity
+        # limit, holding brakes within the acceleration limit. None when not listed.
+        self.configuration_limit = self.limits.get("position")
+        self.velocity_limit = self.limits.get("velocity")
+        self.acceleration_limit = self.limits.get("acceleration")
+        self.gripper_limit = self.limits.get("gripper")
+        self._max_step = getattr(self.velocity_limit, "max_step", np.full(n, np.inf))
+        self._braking = getattr(self.acceleration_limit, "braking_step", np.zeros_like)
+        # Bounds are stacked yielding limits first (the position range), then in list order.
+        bound_limits = [lim for lim in self.limits.values() if isinstance(lim, BoundsLimit)]
+        bound_limits.sort(key=lambda lim: not lim.yields)
+        self._bound_limits = tuple(bound_limits)
+        self._step_bounds = tuple(lim.step_bounds for lim in bound_limits)
+        self._row_limits = tuple(lim for lim in self.limits.values() if isinstance(lim, RowsLimit))
+        #: Names of the stacked bounds in stack order (the prefixes of the names in reports).
+        self.limit_names = tuple(lim.name for lim in bound_limits)
+        self._layout = _Layout.of(bound_limits)
+        self._relaxable = tuple(lim.name for lim in bound_limits if lim.relaxable)
+        relaxable = " and ".join(self._relaxable) or "no"
+        self._relaxed_text = f"{relaxable} limit{'s' if len(self._relaxable) > 1 else ''} relaxed"
         self.proximity = Proximity(kinematics)
         self.collision_limit = CollisionLimit(
             self.proximity,
@@ -197,9 +206,9 @@ class SafetyFilter:
         # Arms come first in the command order: a slice is cheaper than fancy indexing.
         self._arm_part = slice(0, arms.size) if np.array_equal(arms, np.arange(arms.size)) else arms
         self._names = np.array(
-            [[f"{kind}:{name}" for name in robot.command_names] for kind in self.LIMITS],
+            [[f"{kind}:{name}" for name in robot.command_names] for kind in self.limit_names],
             dtype=object,
-        )
+        ).reshape(len(self.limit_names), n)
         self._min_distance = self.collision_limit.min_distance
         self._last_base: np.ndarray | None = None
         self._last_target: np.ndarray | None = None
@@ -254,7 +263,7 @@ class SafetyFilter:
         """The last executed step (base - previous base), within the velocity bound."""
         if self._last_base is None:
             return np.zeros(self.n)
-        limit = self.velocity_limit.max_step
+        limit = self._max_step
         step = np.minimum(np.maximum(base - self._last_base, -limit), limit)
         step[self._grippers] = 0.0
         return step
@@ -268,7 +277,7 @@ class SafetyFilter:
         base, actual = self._checked_current(current_command, reasons)
         offset = base - actual  # the robot's lag behind its target (zero if given the target)
         previous = self._previous_step(base)
-        braking = self.acceleration_limit.braking_step(previous)
+        braking = self._braking(previous)
         problem = _vector_problem(proposal, self.n)
         held = problem is not None
         if held:
@@ -278,7 +287,7 @@ class SafetyFilter:
             step_p = np.asarray(proposal, dtype=float) - base
 
         lower, upper = self._limit_stack(base, previous)
-        bounds = _combine(lower, upper, relax_acceleration=False)
+        bounds = _combine(lower, upper, relax_acceleration=False, layout=self._layout)
         if self.config.collision:
             # Rows for pairs within the speed-dependent detection distance of the last step
             # that the clipped proposal could bring close enough to bind; the exact check after
@@ -289,12 +298,26 @@ class SafetyFilter:
             rows = _shifted(rows, offset)
         else:
             rows, distances = Constraint.empty(self.n), None
+        collision_rows = rows.rows
+        extra = self._listed_rows(base, previous) if self._row_limits else None
+        if extra is not None:
+            rows = rows.stack(extra)
         step, solver, relaxed = self._solve(step_p, braking, bounds, lower, upper, rows, reasons)
         held = held or solver == "hold"
         refinements = 0
         if distances is not None:
             step, refinements, relaxed = self._verify(
-                base, actual, row_limit, step, distances, bounds, lower, upper, relaxed, reasons
+                base,
+                actual,
+                row_limit,
+                step,
+                distances,
+                bounds,
+                lower,
+                upper,
+                relaxed,
+                reasons,
+                extra,
             )
 
         target = np.minimum(np.maximum(base + step, self.lower), self.upper)
@@ -309,6 +332,7 @@ class SafetyFilter:
             lower,
             upper,
             rows,
+            collision_rows,
             distances,
             solver,
             held,
@@ -319,14 +343,19 @@ class SafetyFilter:
         return target, report
 
     def _limit_stack(self, base: np.ndarray, previous: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(4, n) lower and upper bounds of the limits, in the order of `LIMITS`."""
-        lower, upper = np.empty((4, self.n)), np.empty((4, self.n))
-        self.configuration_limit.bounds(base, out=(lower[0], upper[0]))
-        velocity = self.velocity_limit.bounds()
-        lower[1], upper[1] = velocity.lower, velocity.upper
-        self.acceleration_limit.bounds(previous, out=(lower[2], upper[2]))
-        self.gripper_limit.bounds(base, out=(lower[3], upper[3]))
+        """(k, n) lower and upper bounds of the k stacked limits, in `limit_names` order."""
+        k = len(self._step_bounds)
+        lower, upper = np.empty((k, self.n)), np.empty((k, self.n))
+        for i, step_bounds in enumerate(self._step_bounds):
+            step_bounds(base, previous, (lower[i], upper[i]))
         return lower, upper
+
+    def _listed_rows(self, base: np.ndarray, previous: np.ndarray) -> Constraint:
+        """The rows of the listed row limits (collision rows aside), on the step from `base`."""
+        rows = self._row_limits[0].step_rows(base, previous)
+        for limit in self._row_limits[1:]:
+            rows = rows.stack(limit.step_rows(base, previous))
+        return rows
 
     def _qp(self, target: np.ndarray, bounds: Bounds, rows: Constraint):
         return solve_closest(
@@ -362,12 +391,13 @@ class SafetyFilter:
         brake = np.minimum(np.maximum(braking, bounds.lower), bounds.upper)
         if (rows.G @ brake - rows.h).max() <= TOLERANCE:
             return brake, "hold", ()
-        result = self._qp(braking, _combine(lower, upper, relax_acceleration=True), rows)
+        relaxed_bounds = _combine(lower, upper, relax_acceleration=True, layout=self._layout)
+        result = self._qp(braking, relaxed_bounds, rows)
         if result.ok:
-            reasons.append("braking would break a collision row: acceleration limit relaxed")
-            return result.x, "hold", ("acceleration",)
+            reasons.append(f"braking would break a collision row: {self._relaxed_text}")
+            return result.x, "hold", self._relaxable
         reasons.append(f"relaxed QP failed ({result.status}); stopping at the current target")
-        return np.zeros(self.n), "hold", ("acceleration",)
+        return np.zeros(self.n), "hold", self._relaxable
 
     def _verify(
         self,
@@ -381,13 +411,16 @@ class SafetyFilter:
         upper: np.ndarray,
         relaxed: tuple[str, ...],
         reasons: list[str],
+        extra: Constraint | None = None,
     ) -> tuple[np.ndarray, int, tuple[str, ...]]:
         """Exact distance check of the step where the motion bound cannot certify it.
 
         Distances `distances` were taken at `actual` (where the robot is); the robot moves from
-        there to the target base + step.
+        there to the target base + step. `extra` are the rows of the listed row limits, kept
+        in every re-solve.
         """
         slack = self.config.distance_tolerance
+        layout = self._layout
         offset = base - actual
         floor = np.minimum(self._min_distance, distances.distance) - slack
         n_pairs = self.proximity.n_pairs
@@ -405,16 +438,19 @@ class SafetyFilter:
             tighten[pairs] += shortfall + slack  # aim back at the minimum, not at the floor
             rows, _ = self.collision_limit.constraint(actual, forced, tighten, row_limit)
             rows = _shifted(rows, offset)
-            result = self._qp(step, bounds, rows) if "acceleration" not in relaxed else None
+            if extra is not None:
+                rows = rows.stack(extra)
+            result = self._qp(step, bounds, rows) if not relaxed else None
             if result is None or not result.ok:
-                result = self._qp(step, _combine(lower, upper, relax_acceleration=True), rows)
-                if "acceleration" not in relaxed:
-                    reasons.append("exact distances needed more room: acceleration limit relaxed")
-                relaxed = ("acceleration",)
+                relaxed_bounds = _combine(lower, upper, relax_acceleration=True, layout=layout)
+                result = self._qp(step, relaxed_bounds, rows)
+                if not relaxed and self._relaxable:
+                    reasons.append(f"exact distances needed more room: {self._relaxed_text}")
+                relaxed = self._relaxable
             if not result.ok:
                 break
             step = result.x
-        relaxed = ("acceleration",)
+        relaxed = self._relaxable
         for fraction in (0.5, 0.25):
             if self._undercut(base, actual, fraction * step, distances.distance, floor) is None:
                 reasons.append(
@@ -458,6 +494,7 @@ class SafetyFilter:
         lower,
         upper,
         rows,
+        collision_rows,
         distances,
         solver,
         held,
@@ -496,7 +533,7 @@ class SafetyFilter:
             held=held,
             reason="; ".join(reasons) if reasons else None,
             solver=solver,
-            collision_rows=rows.rows,
+            collision_rows=collision_rows,
             refinements=refinements,
             relaxed=relaxed,
             _active_names=active,
@@ -510,7 +547,8 @@ class SafetyFilter:
 
         Step t is unsafe if it is non-finite, outside the (margin) position range, moves
         faster than the velocity limit or changes speed faster than the acceleration limit from
-        step t-1 (the step before the chunk is the filter's last one), or brings any pair below
+        step t-1 (the step before the chunk is the filter's last one), breaks another listed
+        limit (`BoundsLimit.chunk_violations`, `RowsLimit.step_rows`), or brings any pair below
         its d_min. The chunk starts where `filter` would: from the last safe target when
         `current_command` is within `resync_tolerance` of it. Distances are only computed
         exactly where the motion bound since the last exact evaluation cannot certify them.
@@ -567,56 +605,108 @@ class SafetyFilter:
     def _first_limit_violation(
         self, base: np.ndarray, previous_step: np.ndarray, chunk: np.ndarray
     ) -> tuple[int | None, str | None]:
-        """First step breaking a non-collision limit, with a reason naming the joint."""
+        """First step breaking a non-collision limit, with a reason naming the joint (or row).
+
+        Each listed bound limit checks the whole chunk (`BoundsLimit.chunk_violations`); every
+        target must also lie in the URDF range (the filter never returns one outside it), a
+        check merged with the position limit's (one "position" label). Listed row limits are
+        checked step by step, up to the first step found unsafe.
+        """
         names = self.robot.command_names
         finite = np.all(np.isfinite(chunk), axis=1)
-        steps = np.diff(np.vstack([base, chunk]), axis=0)
+        starts = np.vstack([base, chunk[:-1]])
+        steps = chunk - starts
         previous = np.vstack([previous_step, steps[:-1]])
         previous[:, self._grippers] = 0.0
-        lower = np.where(
-            np.isin(np.arange(self.n), self._arms), self.configuration_limit.lower, self.lower
-        )
-        upper = np.where(
-            np.isin(np.arange(self.n), self._arms), self.configuration_limit.upper, self.upper
-        )
+        checks: dict[str, tuple[np.ndarray, np.ndarray | None]] = {}
+
+        def check(label: str, bad: np.ndarray, values: np.ndarray | None) -> None:
+            if label in checks:  # one label, one check: the joint named is the first of both
+                earlier, values = checks[label]
+                bad = earlier | bad
+            checks[label] = (bad, values)
+
         with np.errstate(invalid="ignore"):
-            checks = [
-                ("non-finite value", ~finite[:, None] & np.ones((1, self.n), bool), None),
-                ("position", (chunk < lower - TOLERANCE) | (chunk > upper + TOLERANCE), chunk),
-                ("velocity", np.abs(steps) > self.velocity_limit.max_step + TOLERANCE, steps),
-                (
-                    "acceleration",
-                    np.abs(steps - previous) > self.acceleration_limit.max_change + TOLERANCE,
-                    steps - previous,
-                ),
-            ]
+            check("non-finite value", ~finite[:, None] & np.ones((1, self.n), bool), None)
+            outside = (chunk < self.lower - TOLERANCE) | (chunk > self.upper + TOLERANCE)
+            check("position", outside, chunk)
+            for limit in self._bound_limits:
+                check(limit.name, *limit.chunk_violations(starts, previous, steps, TOLERANCE))
         first, reason = None, None
-        for label, bad, values in checks:
+        for label, (bad, values) in checks.items():
             rows = np.flatnonzero(bad.any(axis=1))
             if rows.size and (first is None or rows[0] < first):
                 t = int(rows[0])
                 j = int(np.flatnonzero(bad[t])[0])
                 detail = "" if values is None else f" ({values[t, j]:.4f})"
                 first, reason = t, f"step {t}: {label} of {names[j]}{detail}"
+        for limit in self._row_limits:
+            for t in range(chunk.shape[0] if first is None else first):
+                if not finite[t]:
+                    continue
+                rows = limit.step_rows(starts[t], previous[t])
+                violation = rows.violation(steps[t])
+                if rows.rows and violation.max() > TOLERANCE:
+                    i = int(np.argmax(violation))
+                    first, reason = t, f"step {t}: {rows.names[i]} ({violation[i]:.4f})"
+                    break
         return first, reason
 
 
-def _combine(lower: np.ndarray, upper: np.ndarray, relax_acceleration: bool) -> Bounds:
-    """Intersect the stacked limits (rows in `SafetyFilter.LIMITS` order).
+@dataclass(frozen=True)
+class _Layout:
+    """Roles of the stacked bounds' rows: the first `yielding` rows yield to the others where
+    they conflict (`BoundsLimit.yields`), and `kept` are the other rows that stay when the
+    relaxable limits are relaxed (`BoundsLimit.relaxable`)."""
+
+    yielding: int
+    kept: np.ndarray
+
+    @staticmethod
+    def of(limits: Sequence[BoundsLimit]) -> _Layout:
+        """The layout of `limits` stacked in this order (yielding limits must come first)."""
+        yielding = sum(1 for limit in limits if limit.yields)
+        if any(limit.yields for limit in limits[yielding:]):
+            raise ValueError("yielding limits must be stacked first")
+        kept = [i for i, limit in enumerate(limits) if not (limit.yields or limit.relaxable)]
+        return _Layout(yielding, np.array(kept, dtype=int))
+
+
+#: The layout of the default stack `DEFAULT_LIMITS`: position yields, acceleration relaxes.
+_DEFAULT_LAYOUT = _Layout(1, np.array([1, 3]))
+
+
+def _combine(
+    lower: np.ndarray,
+    upper: np.ndarray,
+    relax_acceleration: bool,
+    layout: _Layout = _DEFAULT_LAYOUT,
+) -> Bounds:
+    """Intersect the stacked limits (rows in `SafetyFilter.limit_names` order, see `_Layout`).
 
     Where position and motion bounds conflict (a joint outside its range, or braking that is
     numerically tight) take the step the motion bounds allow that is nearest the position range:
     motion limits are physical, and the position range is then restored over the next steps.
+    With `relax_acceleration` the relaxable limits (acceleration) are left out.
     """
+    soft = layout.yielding
     if relax_acceleration:
-        kin_lower, kin_upper = np.maximum(lower[1], lower[3]), np.minimum(upper[1], upper[3])
+        hard_lower, hard_upper = lower[layout.kept], upper[layout.kept]
     else:
-        kin_lower, kin_upper = lower[1:].max(axis=0), upper[1:].min(axis=0)
-    combined_lower = np.maximum(kin_lower, lower[0])
-    combined_upper = np.minimum(kin_upper, upper[0])
+        hard_lower, hard_upper = lower[soft:], upper[soft:]
+    kin_lower = hard_lower.max(axis=0, initial=-np.inf)
+    kin_upper = hard_upper.min(axis=0, initial=np.inf)
+    if soft == 0:
+        return Bounds(kin_lower, kin_upper)
+    if soft == 1:
+        soft_lower, soft_upper = lower[0], upper[0]
+    else:
+        soft_lower, soft_upper = lower[:soft].max(axis=0), upper[:soft].min(axis=0)
+    combined_lower = np.maximum(kin_lower, soft_lower)
+    combined_upper = np.minimum(kin_upper, soft_upper)
     conflict = combined_lower > combined_upper
     if conflict.any():
-        nearest = np.where(upper[0] < kin_lower, kin_lower, kin_upper)
+        nearest = np.where(soft_upper < kin_lower, kin_lower, kin_upper)
         combined_lower[conflict] = combined_upper[conflict] = nearest[conflict]
     return Bounds(combined_lower, combined_upper)
 

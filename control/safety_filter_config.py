@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from control.limits.registry import DEFAULT_LIMITS, limit_names
 from robots.description import RobotConfig
 
 #: Per-solver options that make answers accurate enough for a safety filter. OSQP's defaults
@@ -60,6 +61,10 @@ class SafetyFilterConfig:
     #: Gripper acceleration (m/s^2) used only for minimum-jerk paths (the filter clips the
     #: gripper to its range and leaves its rate to the force-limited finger actuator).
     gripper_acceleration_limit: float = 2.0
+    #: The limits the filter stacks on each step, by registered name (`control.limits.registry`;
+    #: a new limit is one module registered there plus its name here). Collision rows are not
+    #: listed: `collision` switches them.
+    limits: tuple[str, ...] = DEFAULT_LIMITS
     #: Enforce distances between the collision pairs of the robot model.
     collision: bool = True
     #: Smallest allowed capsule distance (m) per pair kind.
@@ -88,6 +93,8 @@ class SafetyFilterConfig:
     solver_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if isinstance(self.limits, Sequence) and not isinstance(self.limits, str):
+            object.__setattr__(self, "limits", tuple(self.limits))  # a yaml list compares equal
         self._validate()
 
     @property
@@ -160,6 +167,7 @@ class SafetyFilterConfig:
             raise ValueError(
                 f"controller.max_refinements must be an integer >= 0, got {self.max_refinements!r}"
             )
+        self._validate_limits()
         if not isinstance(self.collision, bool):
             raise ValueError(f"controller.collision must be true or false, got {self.collision!r}")
         for i, value in enumerate(self.acceleration_limit or ()):
@@ -177,6 +185,27 @@ class SafetyFilterConfig:
                     f"controller.min_distance.{kind} = {value} must be below "
                     f"controller.detection_distance = {self.detection_distance}"
                 )
+
+    def _validate_limits(self) -> None:
+        valid = limit_names()
+        limits = self.limits
+        if not isinstance(limits, tuple) or not all(isinstance(n, str) for n in limits):
+            raise ValueError(
+                f"controller.limits must be a list of limit names, got {limits!r}; valid: {valid}"
+            )
+        unknown = [name for name in limits if name not in valid]
+        if unknown:
+            hint = (
+                " (collision rows are switched by controller.collision)"
+                if "collision" in unknown
+                else ""
+            )
+            raise ValueError(
+                f"controller.limits has unknown limit(s) {unknown}{hint}; valid: {valid}"
+            )
+        repeated = sorted({name for name in limits if limits.count(name) > 1})
+        if repeated:
+            raise ValueError(f"controller.limits lists {repeated} more than once; valid: {valid}")
 
 
 def _check_number(name: str, value: Any, rule: str, ok) -> None:

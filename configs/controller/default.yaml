@@ -14,6 +14,9 @@ acceleration_limit: null
 acceleration_factor: 1.0
 # m/s^2, used only by minimum-jerk paths (the filter clips grippers to their range only).
 gripper_acceleration_limit: 2.0
+# The limits the filter stacks on each step, by name (control.limits.registry: a new limit is one
+# module registered there plus its name here). Collision rows are switched by `collision`.
+limits: [position, velocity, acceleration, gripper]
 # Collision avoidance between the capsule model's pairs (self, arm-arm, arm-table/fixtures).
 collision: true
 min_distance: {self: 0.01, cross: 0.03, environment: 0.005}

@@ -11,10 +11,18 @@ from __future__ import annotations
 import numpy as np
 
 from control.limits.constraint import Bounds
+from control.limits.limit import BoundsLimit
 
 
-class AccelerationLimit:
-    """Bound around the previous step on the variables in `indices`; others stay free."""
+class AccelerationLimit(BoundsLimit):
+    """Bound around the previous step on the variables in `indices`; others stay free.
+
+    The safety filter brakes within it (`braking_step`) when it holds, and relaxes it for a
+    step when braking alone would break a collision row (`relaxable`).
+    """
+
+    name = "acceleration"
+    relaxable = True
 
     def __init__(
         self, acceleration: np.ndarray, dt: float, indices: np.ndarray, factor: float = 1.0
@@ -33,6 +41,22 @@ class AccelerationLimit:
         np.subtract(previous_step, self.max_change, out=out[0])
         np.add(previous_step, self.max_change, out=out[1])
         return Bounds(out[0], out[1])
+
+    def step_bounds(
+        self,
+        base: np.ndarray,
+        previous: np.ndarray,
+        out: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Bounds:
+        """`bounds(previous)`: the step may change by at most `max_change` from the last."""
+        return self.bounds(previous, out)
+
+    def chunk_violations(
+        self, starts: np.ndarray, previous: np.ndarray, steps: np.ndarray, tolerance: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Steps changing faster than the limit, quoting the changes."""
+        change = steps - previous
+        return np.abs(change) > self.max_change + tolerance, change
 
     def braking_step(self, previous_step: np.ndarray) -> np.ndarray:
         """The step that slows every joint as fast as allowed: |u| shrinks by a dt^2, to 0."""

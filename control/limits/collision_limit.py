@@ -23,11 +23,20 @@ from collections.abc import Mapping
 import numpy as np
 
 from control.limits.constraint import Constraint
+from control.limits.limit import RowsLimit
 from control.proximity import PairDistances, Proximity
 
 
-class CollisionLimit:
-    """Linearised distance rows of the pairs within `detection_distance`."""
+class CollisionLimit(RowsLimit):
+    """Linearised distance rows of the pairs within `detection_distance`.
+
+    The safety filter builds it itself (switched by `SafetyFilterConfig.collision`, not listed
+    in `limits`): it takes the rows where the robot is rather than at the base, keeps their
+    distances for the exact check after the step, and tightens rows there (`constraint`).
+    `step_rows` is the plain interface: rows at the base, for the last step's speed.
+    """
+
+    name = "collision"
 
     def __init__(
         self,
@@ -88,6 +97,10 @@ class CollisionLimit:
             within = np.where(forced, np.inf, within)
         distances = self.proximity.evaluate(command, within, jacobian=True)
         return self.rows_from(distances, tighten), distances
+
+    def step_rows(self, base: np.ndarray, previous: np.ndarray) -> Constraint:
+        """Rows at `base` for the pairs within `within(previous)`."""
+        return self.constraint(base, within=self.within(previous))[0]
 
     def row_limit(self, previous_step: np.ndarray, move: np.ndarray) -> np.ndarray:
         """min(`within(previous_step)`, `binding_limit(move)`) with one matmul for both."""

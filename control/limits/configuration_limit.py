@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from control.limits.constraint import Bounds
+from control.limits.limit import BoundsLimit
 
 
 def braking_step(room: np.ndarray, deceleration: np.ndarray) -> np.ndarray:
@@ -60,8 +61,15 @@ def _room_for(max_step: np.ndarray, a: np.ndarray) -> np.ndarray:
 _NO_BRAKING = 1e12
 
 
-class ConfigurationLimit:
-    """Position limits on the variables in `indices`, `margin` inside [lower, upper]."""
+class ConfigurationLimit(BoundsLimit):
+    """Position limits on the variables in `indices`, `margin` inside [lower, upper].
+
+    Its bounds yield to the motion limits where they conflict (`yields`, see the filter): a
+    joint outside its range moves back as fast as velocity and acceleration allow.
+    """
+
+    name = "position"
+    yields = True
 
     def __init__(
         self,
@@ -124,3 +132,20 @@ class ConfigurationLimit:
         np.negative(step[1], out=lower[self._part])
         upper[self._part] = step[0]
         return Bounds(lower, upper)
+
+    def step_bounds(
+        self,
+        base: np.ndarray,
+        previous: np.ndarray,
+        out: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Bounds:
+        """`bounds(base)`: within the (margin) range, slow enough to stop before it."""
+        return self.bounds(base, out)
+
+    def chunk_violations(
+        self, starts: np.ndarray, previous: np.ndarray, steps: np.ndarray, tolerance: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Targets outside the (margin) range, quoting the targets. (A chunk is checked against
+        the range itself: whether it brakes in time shows as its acceleration.)"""
+        targets = starts + steps
+        return (targets < self.lower - tolerance) | (targets > self.upper + tolerance), targets

@@ -10,10 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 from control.limits.constraint import Bounds
+from control.limits.limit import BoundsLimit
 
 
-class GripperLimit:
+class GripperLimit(BoundsLimit):
     """Bounds keeping `command + dq` inside [lower, upper] on the gripper variables."""
+
+    name = "gripper"
 
     def __init__(self, lower: np.ndarray, upper: np.ndarray, indices: np.ndarray) -> None:
         self.indices = np.asarray(indices, dtype=int)
@@ -33,3 +36,19 @@ class GripperLimit:
         np.subtract(self.lower, command, out=out[0])
         np.subtract(self.upper, command, out=out[1])
         return Bounds(out[0], out[1])
+
+    def step_bounds(
+        self,
+        base: np.ndarray,
+        previous: np.ndarray,
+        out: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Bounds:
+        """`bounds(base)`: the step keeps the grippers in their range."""
+        return self.bounds(base, out)
+
+    def chunk_violations(
+        self, starts: np.ndarray, previous: np.ndarray, steps: np.ndarray, tolerance: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Targets outside the gripper range, quoting the targets."""
+        targets = starts + steps
+        return (targets < self.lower - tolerance) | (targets > self.upper + tolerance), targets

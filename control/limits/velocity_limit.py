@@ -9,10 +9,13 @@ from __future__ import annotations
 import numpy as np
 
 from control.limits.constraint import Bounds
+from control.limits.limit import BoundsLimit
 
 
-class VelocityLimit:
+class VelocityLimit(BoundsLimit):
     """Symmetric bound on the variables in `indices`; others stay free."""
+
+    name = "velocity"
 
     def __init__(
         self, velocity: np.ndarray, dt: float, indices: np.ndarray, factor: float = 1.0
@@ -26,3 +29,22 @@ class VelocityLimit:
     def bounds(self) -> Bounds:
         """The bounds do not depend on the state: the same object every step."""
         return self._bounds
+
+    def step_bounds(
+        self,
+        base: np.ndarray,
+        previous: np.ndarray,
+        out: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Bounds:
+        """`bounds()`, copied into `out` (lower, upper) if given."""
+        if out is None:
+            return self._bounds
+        out[0][:] = self._bounds.lower
+        out[1][:] = self._bounds.upper
+        return Bounds(out[0], out[1])
+
+    def chunk_violations(
+        self, starts: np.ndarray, previous: np.ndarray, steps: np.ndarray, tolerance: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Steps faster than the limit, quoting the steps."""
+        return np.abs(steps) > self.max_step + tolerance, steps
