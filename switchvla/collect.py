@@ -84,7 +84,7 @@ def _record(job: tuple[str, int]):
             prelude=choose_prelude(task, config.tasks, seed, _WORKER["prelude_fraction"]),
             miss=choose_miss(task, seed, _WORKER["miss_fraction"]),
         )
-        # How the dataset was collected, for its model cards (`switchvla.policy.ship`).
+        # How the dataset was collected, for its model cards (`switchvla.training.ship`).
         if _WORKER["prelude_fraction"]:
             episode.extras["prelude_fraction"] = _WORKER["prelude_fraction"]
         if _WORKER["miss_fraction"]:

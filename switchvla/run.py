@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     from switchvla.eval.overlay import annotate
     from switchvla.eval.runner import run_trial
     from switchvla.eval.scenario import load_scenario_file
-    from switchvla.policy.checkpoint import CheckpointError
+    from switchvla.policies.checkpoint import CheckpointError
     from switchvla.sim.env import WorkstationEnv
     from switchvla.sim.video import VideoRecorder
 

@@ -83,7 +83,7 @@ def test_noisy_collection_records_the_plan_while_executing_off_it(tmp_path):
 
 def test_start_state_settings_are_recorded_and_reach_the_model_card(tmp_path):
     """`--prelude-fraction` / `--region-scale` travel with the episodes into `ship`'s card."""
-    from switchvla.policy.ship import collect_command, collection_settings, dataset_summary
+    from switchvla.training.ship import collect_command, collection_settings, dataset_summary
 
     out = tmp_path / "varied"
     run = collect(
@@ -108,7 +108,7 @@ def test_a_demonstration_after_a_missed_grasp_starts_closed_on_nothing_beside_th
     """`--miss-fraction 1`: the lemon demonstration starts with the gripper closed beside the
     lemon (contact 0), the expert opens, grasps and places it; the card says how."""
     from switchvla.config import load_config
-    from switchvla.policy.ship import collect_command, collection_settings, dataset_summary
+    from switchvla.training.ship import collect_command, collection_settings, dataset_summary
 
     out = tmp_path / "missed"
     run = collect(

@@ -1,8 +1,8 @@
 # Run-time perception of a camera policy: a state policy with a pose_estimator.pt beside it
-# (switchvla/policy/pose_estimation.py). Not stored in checkpoints; every policy that reads
+# (switchvla/training/estimator.py). Not stored in checkpoints; every policy that reads
 # the estimator's poses (switchvla, vla_base, vla_base_contact) gets the same.
 #
-# resting_filter (switchvla/policy/resting_filter.py): a resting object's estimate is the mean
+# resting_filter (switchvla/runtime/resting_filter.py): a resting object's estimate is the mean
 # of its estimates weighed by how far the nearest TCP was, held through the frames where one is
 # near (there the top view is occluded and the estimate follows the hand); raw again once a TCP
 # within grasp_m closes its gripper on it. README, "Resting objects averaged".

@@ -1,17 +1,17 @@
 # SwitchVLA (paper sec. 3.3-3.4): previous + current instruction and previous contact in,
 # contact and behavior heads out, trained with the forward / rollback / advance sampler.
 name: switchvla
-# Model preset (switchvla/policy/configuration_switchvla.py): tiny | cpu | florence2_base.
+# Model preset (switchvla/policies/switchvla/configuration_switchvla.py): tiny | cpu | florence2_base.
 model: cpu
 # Field overrides of the preset, e.g. {chunk_size: 100, text: {d_model: 256}}.
 model_overrides: {}
 # rgb: camera images (DaViT tokens); state: privileged object poses (fast experiments).
 observation: state
-# With observation state: a pose_estimator.pt (switchvla.policy.pose_estimation) whose poses,
+# With observation state: a pose_estimator.pt (switchvla.training.estimator) whose poses,
 # read off the images, the policy trains on in place of the recorded ones; null: recorded.
 pose_estimator: null
 # true: arm joints of each chunk as offsets from the joints at its start, grippers absolute
-# (switchvla/policy/action_frame.py); false: absolute joint targets.
+# (switchvla/policies/common/action_frame.py); false: absolute joint targets.
 relative_actions: false
 # A local Florence-2-base folder for from_pretrained (florence2_base); null: random weights.
 pretrained_path: null
@@ -27,14 +27,14 @@ p_cur: 0.7
 rest_tolerance: 0.05
 # Previous contact of rollback/advance samples: the contact of a frame within this many frames
 # of t (either direction), flipped with c_pre_flip; c_pre = c_t (window 0, flip 0) lets the
-# contact head copy its input after a switch (switchvla/policy/sampling.py).
+# contact head copy its input after a switch (switchvla/policies/switchvla/sampling.py).
 c_pre_window: 4
 c_pre_flip: 0.1
 # object_position > 0: the auxiliary loss of a head that predicts each object's table xy from
 # the keypoints and joints (with model_overrides.keypoint_channels > 0), else from the condition
 # tokens (training only; configuration_switchvla.py).
 loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4, object_position: 0.0}
-# Run-time settings (switchvla/policy/inference.py InferenceSettings), stored in checkpoints.
+# Run-time settings (switchvla/policies/switchvla/policy_switchvla.py InferenceSettings), stored in checkpoints.
 inference:
   ensemble_horizon: 30       # first 30 actions of each chunk are ensembled (paper)
   ensemble_m: 0.01           # ACT weights exp(-m i), i = 0 the oldest prediction

@@ -1,17 +1,17 @@
 # SwitchVLA-base (Table 5): a plain VLA. Current instruction only, forward samples only,
 # no contact input or head, no behavior head.
 name: vla_base
-# Model preset (switchvla/policy/configuration_switchvla.py): tiny | cpu | florence2_base.
+# Model preset (switchvla/policies/switchvla/configuration_switchvla.py): tiny | cpu | florence2_base.
 model: cpu
 # Field overrides of the preset, e.g. {chunk_size: 100, text: {d_model: 256}}.
 model_overrides: {}
 # rgb: camera images (DaViT tokens); state: privileged object poses (fast experiments).
 observation: rgb
-# With observation state: a pose_estimator.pt (switchvla.policy.pose_estimation) whose poses,
+# With observation state: a pose_estimator.pt (switchvla.training.estimator) whose poses,
 # read off the images, the policy trains on in place of the recorded ones; null: recorded.
 pose_estimator: null
 # true: arm joints of each chunk as offsets from the joints at its start, grippers absolute
-# (switchvla/policy/action_frame.py); false: absolute joint targets.
+# (switchvla/policies/common/action_frame.py); false: absolute joint targets.
 relative_actions: false
 # A local Florence-2-base folder for from_pretrained (florence2_base); null: random weights.
 pretrained_path: null
@@ -27,7 +27,7 @@ rest_tolerance: 0.05
 # the keypoints and joints (with model_overrides.keypoint_channels > 0), else from the condition
 # tokens (training only; configuration_switchvla.py).
 loss_weights: {action: 1.0, contact: 1.0e-2, behavior: 1.0e-4, object_position: 0.0}
-# Run-time settings (switchvla/policy/inference.py InferenceSettings), stored in checkpoints.
+# Run-time settings (switchvla/policies/switchvla/policy_switchvla.py InferenceSettings), stored in checkpoints.
 inference:
   ensemble_horizon: 30       # first 30 actions of each chunk are ensembled (paper)
   ensemble_m: 0.01           # ACT weights exp(-m i), i = 0 the oldest prediction

@@ -53,22 +53,22 @@ stages:
            "train.init_from=${work_dir}/state", "train.run_dir=${work_dir}/continuation"]
   - name: estimator
     about: the pose estimator on every frame, supervised by the recorded poses
-    module: switchvla.policy.pose_estimation
+    module: switchvla.training.estimator
     args: [train, --dataset, "${params.data_dir}/ws1-dart-tilt", "${params.data_dir}/ws1-dart-tilt-pre",
            --out, "${work_dir}/estimator", --steps, "${params.estimator_steps}",
            --eval-every, "${params.estimator_eval_every}"]
   - name: hand-relative
     about: the estimator fine-tuned with wrist heads that read the objects relative to the hand
-    module: switchvla.policy.pose_estimation
+    module: switchvla.training.estimator
     args: [train, --dataset, "${params.data_dir}/ws1-dart-tilt", "${params.data_dir}/ws1-dart-tilt-pre",
            --out, "${work_dir}/hand-relative", --steps, "${params.finetune_steps}", --lr, "0.0005",
            --eval-every, "${params.estimator_eval_every}",
            --init-from, "${work_dir}/estimator/pose_estimator.pt", --hand-relative]
   - name: ship
     about: the continuation's checkpoint folder with its model card
-    module: switchvla.policy.ship
+    module: switchvla.training.ship
     args: ["${work_dir}/continuation", "${work_dir}/state-checkpoint"]
   - name: attach
     about: the estimator attached; the folder `run` and `eval` load
-    module: switchvla.policy.pose_estimation
+    module: switchvla.training.estimator
     args: [attach, "${work_dir}/hand-relative/pose_estimator.pt", "${work_dir}/state-checkpoint", "${dest}"]

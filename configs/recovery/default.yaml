@@ -1,4 +1,4 @@
-# Run-time recovery around every learned policy (switchvla/policy/regrasp.py); not stored in
+# Run-time recovery around every learned policy (switchvla/runtime/regrasp.py); not stored in
 # checkpoints. README, "A gripper closed on nothing is reopened".
 #
 # regrasp: a gripper measured and commanded under empty_m (no picked object holds the fingers

@@ -26,11 +26,11 @@ INSTRUCTION = "pick up lemon place on plate"
 
 def random_policy(preset: str, config, replan_every: int):
     """A policy of random weights whose actions stay near the robot's home command."""
-    from switchvla.policy.configuration_switchvla import make_config
-    from switchvla.policy.data import TaskTable
-    from switchvla.policy.inference import InferenceSettings, SwitchVLAPolicy
-    from switchvla.policy.modeling_switchvla import SwitchVLAModel
-    from switchvla.policy.normalization import NormStats
+    from switchvla.policies.common.normalization import NormStats
+    from switchvla.policies.switchvla.configuration_switchvla import make_config
+    from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel
+    from switchvla.policies.switchvla.policy_switchvla import InferenceSettings, SwitchVLAPolicy
+    from switchvla.policies.task_table import TaskTable
 
     model = SwitchVLAModel(make_config(preset), load_pretrained=False)
     home = config.robot.home_command
@@ -59,9 +59,9 @@ def step_figures(samples: np.ndarray) -> dict[str, float]:
 
 def training_samples_per_s(preset: str, batch_size: int, steps: int) -> float:
     """Forward + backward + AdamW of the preset on a random batch (no data loading)."""
-    from switchvla.policy.configuration_switchvla import make_config
-    from switchvla.policy.language import InstructionEncoder
-    from switchvla.policy.modeling_switchvla import ModelInputs, SwitchVLAModel, Targets
+    from switchvla.policies.common.language import InstructionEncoder
+    from switchvla.policies.switchvla.configuration_switchvla import make_config
+    from switchvla.policies.switchvla.modeling_switchvla import ModelInputs, SwitchVLAModel, Targets
 
     config = make_config(preset)
     model = SwitchVLAModel(config, load_pretrained=False).train()
@@ -112,17 +112,22 @@ def loop_rate(env, policy, steps: int) -> dict[str, float]:
 def resting_filter_times(policy, observation, repeats: int = 500) -> dict[str, float] | None:
     """The resting filter's share of a camera policy's step (None without one): its TCPs'
     kinematics and the per-object update, on the estimator's poses of `observation`."""
-    resting = getattr(policy, "resting_filter", None)
+    from switchvla.runtime.estimated_poses import EstimatedPoses
+    from switchvla.runtime.resting_filter import RestingFilter
+
+    additions = getattr(policy, "addition", None)
+    resting = additions(RestingFilter) if additions else None
     if resting is None:
         return None
-    poses, joints = policy.reader(observation), observation.joint_positions
+    poses = additions(EstimatedPoses).reader(observation)
+    joints = observation.joint_positions
     return summary(time_calls(lambda: resting(poses, joints), repeats))
 
 
 def shipped_replan_every(checkpoint: str | None) -> int:
     """The replan_every a user gets: the checkpoint's, else the policy config's."""
     if checkpoint:
-        from switchvla.policy.checkpoint import read_checkpoint, resolve_checkpoint
+        from switchvla.policies.checkpoint import read_checkpoint, resolve_checkpoint
 
         return int(read_checkpoint(resolve_checkpoint(checkpoint)).inference["replan_every"])
     from omegaconf import OmegaConf
@@ -154,8 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from switchvla.config import load_config
-    from switchvla.policy.configuration_switchvla import make_config
-    from switchvla.policy.modeling_switchvla import SwitchVLAModel, count_parameters
+    from switchvla.policies.switchvla.configuration_switchvla import make_config
+    from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel, count_parameters
     from switchvla.sim.env import WorkstationEnv
 
     if args.threads > 0:
@@ -166,10 +171,10 @@ def main(argv: list[str] | None = None) -> int:
 
     def cpu_policy(replan: int):
         if args.checkpoint:
-            from switchvla.policy.loading import load_policy
+            from switchvla.policies.loading import load_policy
 
             policy = load_policy(args.checkpoint, config, device="cpu")
-            policy.settings.replan_every = replan
+            policy.policy.settings.replan_every = replan
             return policy
         return random_policy("cpu", config, replan)
 

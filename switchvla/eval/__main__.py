@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     from switchvla.eval.overlay import annotate
     from switchvla.io_utils import write_json
-    from switchvla.policy.checkpoint import CheckpointError
+    from switchvla.policies.checkpoint import CheckpointError
     from switchvla.sim.video import VideoRecorder
 
     render = args.videos > 0 or args.policy != "scripted"

@@ -58,8 +58,8 @@ def policy_identity(spec: str) -> str:
     it: what a stored trial was run with, whatever the folder is called now."""
     if spec == "scripted":
         return "scripted"
-    from switchvla.policy.checkpoint import resolve_checkpoint
-    from switchvla.policy.pose_estimation import estimator_beside
+    from switchvla.policies.checkpoint import resolve_checkpoint
+    from switchvla.policies.pose_estimator.checkpoint_pose_estimator import estimator_beside
 
     file = resolve_checkpoint(spec)
     digest = hashlib.sha256()
@@ -77,7 +77,7 @@ def make_policy(spec: str, env, config: AppConfig, seed: int):
 
         solver = PlacoArmSolver(env.kinematics)
         return ExpertPolicy(config.robot, config.scene, config.tasks, solver, seed)
-    from switchvla.policy.loading import load_policy  # the learned policies
+    from switchvla.policies.loading import load_policy  # the learned policies
 
     return load_policy(spec, config)
 
@@ -87,7 +87,7 @@ def policy_overrides(spec: str, overrides: list[str], scene: str) -> list[str]:
     what the user's `overrides` set), none for the scripted expert. Raises `CheckpointError`."""
     if spec == "scripted":
         return []
-    from switchvla.policy.loading import camera_overrides
+    from switchvla.policies.loading import camera_overrides
 
     return camera_overrides(spec, overrides, scene)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from switchvla.policy.interface import BEHAVIORS
+from switchvla.policies.interface import BEHAVIORS
 
 BEHAVIOR_COLORS = {"forward": (46, 160, 67), "rollback": (230, 126, 34), "advance": (52, 120, 220)}
 BANNER_HEIGHT = 44

@@ -12,7 +12,7 @@ from robots.transforms import quaternion_yaw, wrap_angle
 from switchvla.config import AppConfig
 from switchvla.eval.judge import ScenarioJudge, TrialResult
 from switchvla.eval.scenario import Scenario
-from switchvla.policy.interface import Policy, PolicyOutput
+from switchvla.policies.interface import Policy, PolicyOutput
 from switchvla.sim.env import WorkstationEnv
 from switchvla.sim.observation import Observation
 
@@ -46,7 +46,7 @@ class StepLog:
     # ... and the estimator's own before the resting filter (perception.resting_filter), when
     # one is on: what the filter took out.
     target_raw_estimate_error_m: list[float] | None = None
-    # The arms whose empty grasp recovery.regrasp was reopening this step (RegraspPolicy).
+    # The arms whose empty grasp recovery.regrasp was reopening this step (runtime.regrasp).
     regrasp_arms: list[int] | None = None
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from robots.description import RobotConfig
 from switchvla.expert.motion import ArmSolver, UnreachableError
 from switchvla.expert.oracle import ADVANCE, ROLLBACK, ScriptedExpert
-from switchvla.policy.interface import PolicyOutput
+from switchvla.policies.interface import PolicyOutput
 from switchvla.sim.observation import Observation
 from switchvla.sim.scene_config import SceneConfig
 from switchvla.tasks.spec import TaskSpec, find_task

@@ -17,8 +17,9 @@ import pytest
 from switchvla.config import load_config
 from switchvla.eval.runner import run_trial, tcp_locator
 from switchvla.eval.scenario import parse_scenario
-from switchvla.policy.interface import BEHAVIORS
-from switchvla.policy.loading import camera_overrides, load_policy
+from switchvla.policies.interface import BEHAVIORS
+from switchvla.policies.loading import camera_overrides, load_policy
+from switchvla.runtime.resting_filter import RestingFilter
 from switchvla.sim.env import WorkstationEnv
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -67,7 +68,7 @@ def test_the_shipped_checkpoint_starts_its_task_safely(scene):
         assert np.median(np.linalg.norm(errors, axis=1)) < 0.03  # within 3 cm, mostly
         turns = [s.target_estimate_yaw_error_rad for s in trial.log]
         assert all(t is not None and -np.pi <= t <= np.pi for t in turns)
-        assert task.target in policy.resting_filter.objects  # the default filter is on ...
+        assert task.target in policy.addition(RestingFilter).objects  # the filter is on ...
         assert all(s.target_raw_estimate_error_m is not None for s in trial.log)  # ... logged
 
 
@@ -76,7 +77,9 @@ def test_the_grippers_can_follow_the_newest_chunk_of_a_shipped_checkpoint():
     gripper entries (the arms' joints stay blended)."""
     config = load_config(["scene=workstation1", "+policy.inference.ensemble_gripper=false"])
     policy = load_policy(ROOT / "checkpoints" / "workstation1", config, device="cpu")
-    assert policy.ensembler.latest == [config.robot.gripper_index(i) for i in (0, 1)] == [14, 15]
+    latest = policy.policy.ensembler.latest
+    assert latest == [config.robot.gripper_index(i) for i in (0, 1)] == [14, 15]
     assert (
-        load_policy(ROOT / "checkpoints" / "workstation1", load_config([])).ensembler.latest == []
+        load_policy(ROOT / "checkpoints" / "workstation1", load_config([])).policy.ensembler.latest
+        == []
     )

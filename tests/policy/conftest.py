@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from switchvla.policy.configuration_switchvla import make_config
-from switchvla.policy.language import InstructionEncoder
+from switchvla.policies.common.language import InstructionEncoder
+from switchvla.policies.switchvla.configuration_switchvla import make_config
 from tests.policy.helpers import make_dataset
 
 

@@ -8,16 +8,16 @@ import pytest
 import torch
 
 from switchvla.config import load_config
-from switchvla.policy.checkpoint import (
+from switchvla.policies.checkpoint import (
     CheckpointError,
     PolicyCheckpoint,
     read_checkpoint,
     save_checkpoint,
 )
-from switchvla.policy.data import TaskTable
-from switchvla.policy.loading import build_model, camera_overrides, load_policy
-from switchvla.policy.modeling_switchvla import SwitchVLAModel
-from switchvla.policy.normalization import NormStats
+from switchvla.policies.common.normalization import NormStats
+from switchvla.policies.loading import build_model, camera_overrides, load_policy
+from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel
+from switchvla.policies.task_table import TaskTable
 from switchvla.sim.observation import Observation
 from tests.policy.helpers import TASKS, TOP_CAMERA, WRIST_CAMERA
 from tests.policy.test_model import inputs_for
@@ -83,7 +83,7 @@ def test_round_trip_gives_identical_outputs(tmp_path, tiny_config, encoder, app_
     # The policies loaded by the evaluation's entry point act identically too.
     policy_a = load_policy(tmp_path, app_config, device="cpu")
     policy_b = load_policy(path, app_config, device="cpu")
-    assert policy_a.settings.replan_every == 2
+    assert policy_a.policy.settings.replan_every == 2
     obs = observation(app_config)
     for _ in range(3):
         out_a = policy_a.step(obs, "pick up lemon place on plate")

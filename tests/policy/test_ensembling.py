@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from switchvla.policy.ensembling import TemporalEnsembler, ensemble_weights
+from switchvla.policies.common.ensembling import TemporalEnsembler, ensemble_weights
 
 
 def test_weights_favour_the_oldest_prediction_and_sum_to_one():

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import torch
 
-from switchvla.policy.flow_matching import (
+from switchvla.policies.common.flow_matching import (
     euler_sample,
     interpolate,
     sample_time,
     sinusoidal_embedding,
 )
-from switchvla.policy.modeling_switchvla import ModelInputs, SwitchVLAModel, Targets
+from switchvla.policies.switchvla.modeling_switchvla import ModelInputs, SwitchVLAModel, Targets
 
 
 def test_time_is_beta_1_5_1_scaled_into_0_001_1():

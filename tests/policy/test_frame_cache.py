@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from switchvla.data.lerobot_reader import DatasetReader
-from switchvla.policy.frame_cache import StackedFrames, open_frame_cache, open_frame_caches
-from switchvla.policy.images import resize_frames
+from switchvla.policies.common.images import resize_frames
+from switchvla.training.frame_cache import StackedFrames, open_frame_cache, open_frame_caches
 from tests.policy.helpers import TASKS_WS2, make_dataset
 
 

@@ -11,22 +11,22 @@ import torch
 
 from robots.pinocchio_model import RobotKinematics
 from switchvla.config import load_config
-from switchvla.policy.hand_frames import HandFrames
-from switchvla.policy.pose_estimation import (
+from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
     ESTIMATOR_FILE,
+    EstimatorCheckpoint,
+)
+from switchvla.policies.pose_estimator.configuration_pose_estimator import PoseEstimatorConfig
+from switchvla.policies.pose_estimator.hand_frames import HandFrames
+from switchvla.policies.pose_estimator.modeling_pose_estimator import (
     LOG_VARIANCE_RANGE,
     RELATIVE_SCALE,
-    EstimatorCheckpoint,
-    EstimatorTraining,
     PoseEstimator,
-    PoseEstimatorConfig,
-    PoseReader,
-    estimator_card,
     fuse,
-    main,
-    score,
-    train,
 )
+from switchvla.policies.pose_estimator.processor_pose_estimator import PoseReader
+from switchvla.training.estimator import main, score, train
+from switchvla.training.estimator_card import estimator_card
+from switchvla.training.estimator_settings import EstimatorTraining
 from tests.policy.test_checkpoint import observation
 
 KINEMATICS = ("robot=dual_panda", "scene=workstation1")
@@ -151,8 +151,8 @@ def test_score_reproduces_the_training_report_on_the_same_frames(dataset_dir, ha
 
 
 def test_the_variance_likelihood_weight_reaches_the_loss(dataset_dir, tmp_path):
-    from switchvla.policy.configuration_switchvla import CAMERAS
-    from switchvla.policy.pose_estimation import PoseFrames, estimator_loss
+    from switchvla.policies.switchvla.configuration_switchvla import CAMERAS
+    from switchvla.training.estimator import PoseFrames, estimator_loss
 
     data = PoseFrames([str(dataset_dir)], tmp_path / "cache", CAMERAS, 64, SETTINGS)
     config = PoseEstimatorConfig(

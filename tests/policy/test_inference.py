@@ -11,11 +11,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from switchvla.policy.data import TaskTable
-from switchvla.policy.inference import ChunkPrediction, InferenceSettings, SwitchVLAPolicy
-from switchvla.policy.modeling_switchvla import SwitchVLAModel
-from switchvla.policy.normalization import NormStats
-from switchvla.policy.sampling import ADVANCE, FORWARD, ROLLBACK
+from switchvla.policies.common.normalization import NormStats
+from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel
+from switchvla.policies.switchvla.policy_switchvla import (
+    ChunkPrediction,
+    InferenceSettings,
+    SwitchVLAPolicy,
+)
+from switchvla.policies.switchvla.sampling import ADVANCE, FORWARD, ROLLBACK
+from switchvla.policies.task_table import TaskTable
 from switchvla.sim.observation import Observation
 from tests.policy.helpers import TASKS
 
@@ -183,7 +187,7 @@ def test_unensembled_grippers_need_the_gripper_entries(make_policy, tiny_config)
 
 
 def test_gripper_entries_must_lie_in_the_action(make_policy, tiny_config):
-    from switchvla.policy.inference import SwitchVLAPolicy
+    from switchvla.policies.switchvla.policy_switchvla import SwitchVLAPolicy
 
     base = make_policy()
     with pytest.raises(ValueError, match=r"gripper_dims \[16\]"):

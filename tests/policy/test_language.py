@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from switchvla.policy.language import pooled_features
+from switchvla.policies.common.language import pooled_features
 from tests.policy.helpers import TASKS
 
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import pytest
 import torch
 
-from switchvla.policy.configuration_switchvla import make_config
-from switchvla.policy.language import InstructionEncoder
-from switchvla.policy.modeling_switchvla import ModelInputs, SwitchVLAModel, Targets
+from switchvla.policies.common.language import InstructionEncoder
+from switchvla.policies.switchvla.configuration_switchvla import make_config
+from switchvla.policies.switchvla.modeling_switchvla import ModelInputs, SwitchVLAModel, Targets
 
 B = 3
 
@@ -80,7 +80,7 @@ def test_keypoint_tokens_join_each_cameras_tokens_and_learn(tiny_config, encoder
 
 
 def test_spatial_softmax_finds_a_bright_spot():
-    from switchvla.policy.keypoints import SpatialSoftmax
+    from switchvla.policies.common.keypoints import SpatialSoftmax
 
     maps = torch.zeros(1, 1, 9, 9)
     maps[0, 0, 2, 6] = 50.0  # row 2 (y), column 6 (x)
@@ -212,8 +212,8 @@ def test_from_pretrained_loads_a_local_florence2_folder(tmp_path, tiny_config):
     """The real loading code, on a tiny random Florence-2 and the MiniLM tokenizer as BART's."""
     from transformers import Florence2ForConditionalGeneration
 
-    from switchvla.policy.florence2 import florence2_config
-    from switchvla.policy.language import _load_minilm
+    from switchvla.policies.common.florence2 import florence2_config
+    from switchvla.policies.common.language import _load_minilm
 
     config = tiny_config.with_overrides(language="bart", text={"vocab_size": 30522})
     torch.manual_seed(1)
@@ -238,8 +238,8 @@ def test_from_pretrained_loads_a_local_florence2_folder(tmp_path, tiny_config):
 
 def test_cached_expert_matches_the_full_decoder_pass(tiny_config, encoder):
     """Inference caches the prefix and the cross-attention; training runs the full decoder."""
-    from switchvla.policy.expert_cache import CachedExpert
-    from switchvla.policy.flow_matching import euler_sample
+    from switchvla.policies.common.flow_matching import euler_sample
+    from switchvla.policies.switchvla.expert_cache import CachedExpert
 
     torch.manual_seed(1)
     model = SwitchVLAModel(tiny_config).eval()

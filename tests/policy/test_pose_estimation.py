@@ -10,25 +10,25 @@ import numpy as np
 import pytest
 import torch
 
+from experiments.simulator_pose import SimulatorPoseParts
 from switchvla.config import load_config
-from switchvla.policy.checkpoint import CheckpointError
-from switchvla.policy.loading import load_policy
-from switchvla.policy.pose_estimation import (
+from switchvla.policies.checkpoint import CheckpointError
+from switchvla.policies.loading import load_policy
+from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
     ESTIMATOR_FILE,
     RESUME_FILE,
-    EstimatedPosesPolicy,
     EstimatorCheckpoint,
-    EstimatorTraining,
-    PoseReader,
-    attach,
-    estimator_card,
-    main,
-    train,
-    unit_quaternions,
 )
-from switchvla.policy.regrasp import RegraspPolicy
+from switchvla.policies.pose_estimator.processor_pose_estimator import PoseReader, unit_quaternions
+from switchvla.runtime.additions import ComposedPolicy
+from switchvla.runtime.estimated_poses import EstimatedPoses
+from switchvla.runtime.regrasp import Regrasp
+from switchvla.runtime.resting_filter import RestingFilter
 from switchvla.sim.observation import Observation
-from switchvla.train import main as train_policy
+from switchvla.training.estimator import main, train
+from switchvla.training.estimator_card import attach, estimator_card
+from switchvla.training.estimator_settings import EstimatorTraining
+from switchvla.training.trainer import main as train_policy
 from tests.policy.test_checkpoint import observation
 from tests.policy.test_train import command
 
@@ -86,8 +86,10 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
     dest = attach(estimator / ESTIMATOR_FILE, tmp_path / "state", tmp_path / "camera")
     app_config = load_config(["scene=workstation1"])
     policy = load_policy(dest, app_config, device="cpu")
-    assert isinstance(policy, RegraspPolicy) and isinstance(policy.policy, EstimatedPosesPolicy)
-    assert policy.resting_filter.objects == ("lemon",)  # the estimated pick-and-place target
+    assert isinstance(policy, ComposedPolicy)
+    kinds = [type(a) for a in policy.additions]
+    assert kinds == [EstimatedPoses, RestingFilter, Regrasp]  # estimate, filter, then recover
+    assert policy.addition(RestingFilter).objects == ("lemon",)  # the pick-and-place target
     assert "this checkpoint reads the cameras" in (dest / "MODEL_CARD.md").read_text()
     again = attach(estimator / ESTIMATOR_FILE, dest, tmp_path / "camera2")  # a new estimator
     assert (again / "MODEL_CARD.md").read_text().count("## Pose estimator (") == 1
@@ -96,9 +98,9 @@ def test_attached_to_a_state_policy_it_acts_on_the_estimates_alone(
     assert np.all(np.isfinite(output.action)) and "pose_estimate" in output.timing_ms
     assert set(output.info["estimated_poses"]) == {"lemon", "plate"}
     assert set(output.info["raw_estimated_poses"]) == {"lemon", "plate"}  # before the filter
-    policy.l_pre = "slide open upper cabinet"  # the wrapped policy's state, as tools set it
-    assert policy.policy.policy.l_pre == "slide open upper cabinet" == policy.l_pre
-    inputs = policy.observation_inputs(observation_without_poses(app_config))
+    seen, timing = policy.observed(observation_without_poses(app_config))
+    assert set(timing) == {"pose_estimate", "resting_filter", "regrasp"}
+    inputs = policy.policy.observation_inputs(seen)
     assert torch.isfinite(inputs.object_poses).all()
     no_cameras = load_config(["scene=workstation1", "sim.render=false"])
     with pytest.raises(CheckpointError, match="needs rendered cameras"):
@@ -116,21 +118,24 @@ def test_the_diagnostic_takes_the_named_pose_parts_from_the_simulator(
     }
     seen = replace(observation(load_config(["scene=workstation1"])), object_poses=truth)
     estimated = load_policy(dest, load_config(["scene=workstation1"]), device="cpu")
-    config = load_config(["scene=workstation1", "+policy.simulator_pose_parts=[position]"])
-    mixed = load_policy(dest, config, device="cpu")
-    assert mixed.simulator_parts == ("position",)
-    for name, pose in mixed.observed(seen).object_poses.items():
+    named = "+policy.additions=[experiments.simulator_pose:positions]"
+    mixed = load_policy(dest, load_config(["scene=workstation1", named]), device="cpu")
+    assert mixed.addition(SimulatorPoseParts).parts == ("position",)
+    estimates = estimated.observed(seen)[0].object_poses
+    for name, pose in mixed.observed(seen)[0].object_poses.items():
         np.testing.assert_allclose(pose[:3], seen.object_poses[name][:3], atol=1e-6)
-        np.testing.assert_allclose(pose[3:], estimated.observed(seen).object_poses[name][3:])
-    bad = load_config(["scene=workstation1", "+policy.simulator_pose_parts=[colour]"])
-    with pytest.raises(CheckpointError, match=r"valid parts \['position', 'orientation'\]"):
+        np.testing.assert_allclose(pose[3:], estimates[name][3:])
+    with pytest.raises(ValueError, match=r"valid parts \['position', 'orientation'\]"):
+        SimulatorPoseParts(("colour",))
+    bad = load_config(["scene=workstation1", "+policy.additions=[experiments.simulator_pose]"])
+    with pytest.raises(CheckpointError, match="is not module:factory"):
         load_policy(dest, bad, device="cpu")
 
 
 def test_a_state_policy_trains_on_the_estimated_poses(dataset_dir, estimator, tmp_path):
     from switchvla.data.union import DatasetUnion
-    from switchvla.policy.checkpoint import read_checkpoint
-    from switchvla.policy.pose_estimation import estimated_poses
+    from switchvla.policies.checkpoint import read_checkpoint
+    from switchvla.training.estimator import estimated_poses
 
     union = DatasetUnion.open(str(dataset_dir))
     poses = estimated_poses(estimator / ESTIMATOR_FILE, union, tmp_path / "cache", progress=False)
@@ -209,8 +214,8 @@ def test_a_fine_tune_starts_from_an_estimator_with_its_normalisation(
 
 
 def test_the_orientation_entries_weigh_as_configured(dataset_dir, tmp_path):
-    from switchvla.policy.configuration_switchvla import CAMERAS
-    from switchvla.policy.pose_estimation import PoseFrames
+    from switchvla.policies.switchvla.configuration_switchvla import CAMERAS
+    from switchvla.training.estimator import PoseFrames
 
     settings = replace(SETTINGS, quaternion_weight=0.5)
     data = PoseFrames([str(dataset_dir)], tmp_path / "cache", CAMERAS, 32, settings)

@@ -7,25 +7,30 @@ import numpy as np
 import pytest
 
 from switchvla.config import load_config
-from switchvla.policy.interface import PolicyOutput
-from switchvla.policy.loading import regrasp
-from switchvla.policy.regrasp import RegraspPolicy, RegraspSettings
+from switchvla.policies.interface import PolicyOutput
+from switchvla.policies.loading import regrasp
+from switchvla.runtime.additions import ComposedPolicy
+from switchvla.runtime.regrasp import Regrasp, RegraspSettings
 from switchvla.sim.observation import Observation
 
 PICK = "pick up tissue place on plate"
 
 
 class ClosingPolicy:
-    """Commands every gripper closed; counts the drops of its queued chunks."""
+    """Commands every gripper closed; counts the drops of its queued chunks (`Replanning`)."""
 
     def __init__(self, command: np.ndarray) -> None:
         self.command = command
         self.c_pre = 1.0
         self.drops = 0
-        self.ensembler = self
 
-    def reset(self) -> None:  # also the ensembler's
-        self.drops += 1
+    def reset(self) -> None:
+        pass
+
+    def interrupt(self, *, drop_queued: bool, contact: float | None) -> None:
+        self.drops += int(drop_queued)
+        if contact is not None:
+            self.c_pre = contact
 
     def step(self, observation: Observation, instruction: str) -> PolicyOutput:
         return PolicyOutput(action=self.command.copy(), behavior=0, contact_probability=1.0)
@@ -41,9 +46,9 @@ def rig(config):
     robot = config.robot
     closed = robot.home_command.astype(float)
     closed[robot.gripper_indices] = 0.0
-    policy = regrasp(config, ClosingPolicy(closed))
-    assert isinstance(policy, RegraspPolicy)
-    return policy, closed
+    addition = regrasp(config)
+    assert isinstance(addition, Regrasp)
+    return ComposedPolicy(ClosingPolicy(closed), [addition]), closed
 
 
 def observation(config, joints: np.ndarray, tissue_xyz: np.ndarray) -> Observation:
@@ -61,7 +66,7 @@ def observation(config, joints: np.ndarray, tissue_xyz: np.ndarray) -> Observati
 
 
 def right_tcp(policy, joints) -> np.ndarray:
-    return policy.kinematics.tcp_positions(joints)[1]
+    return policy.addition(Regrasp).kinematics.tcp_positions(joints)[1]
 
 
 def test_an_empty_grasp_beside_the_object_is_reopened_then_handed_back(config, rig):
@@ -99,7 +104,8 @@ def test_retries_are_bounded_per_instruction(config, rig):
     policy, closed = rig
     g = config.robot.gripper_indices[1]
     near = right_tcp(policy, closed) + [0.0, 0.0, -0.03]
-    limit = policy.regrasp_settings.max_retries
+    recovery = policy.addition(Regrasp)
+    limit = recovery.settings.max_retries
     tries = 0
     for _ in range(limit + 2):
         commands = [
@@ -107,10 +113,10 @@ def test_retries_are_bounded_per_instruction(config, rig):
         ]
         if commands[-1] > 0:
             tries += 1
-            policy.arms[1].reopening = False  # as if it had opened and closed again
+            recovery.arms[1].reopening = False  # as if it had opened and closed again
     assert tries == limit
     other = policy.step(observation(config, closed, near), "pick up red gum place on plate")
-    assert other.action[g] > 0 and policy.retries == 1  # a new instruction: its own count
+    assert other.action[g] > 0 and recovery.retries == 1  # a new instruction: its own count
 
 
 @pytest.mark.parametrize(
@@ -127,7 +133,6 @@ def test_bad_settings_name_the_field(raw, message):
         RegraspSettings.from_dict(raw)
 
 
-def test_off_in_the_config_the_policy_is_returned_as_it_is():
+def test_off_in_the_config_there_is_no_regrasp():
     off = load_config(["scene=workstation2", "recovery.regrasp.enabled=false"])
-    inner = ClosingPolicy(np.zeros(16))
-    assert regrasp(off, inner) is inner
+    assert regrasp(off) is None

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from switchvla.config import load_config
-from switchvla.policy.loading import resting_filter
-from switchvla.policy.resting_filter import RestingFilterSettings
+from switchvla.policies.loading import resting_filter
+from switchvla.runtime.resting_filter import RestingFilterSettings
 
 ESTIMATED = ("red_gum", "tissue", "sandwich", "plate")
 
@@ -217,10 +217,15 @@ def test_the_policy_bench_times_the_filter_of_a_camera_policy(rig):
     from types import SimpleNamespace
 
     from switchvla.bench.policy import resting_filter_times
+    from switchvla.runtime.additions import ComposedPolicy
+    from switchvla.runtime.estimated_poses import EstimatedPoses
 
     f, joints = rig
     poses = frame(pose(far_point(f, joints)))
-    camera_policy = SimpleNamespace(reader=lambda obs: poses, resting_filter=f)
+    estimated = EstimatedPoses.__new__(EstimatedPoses)  # a reader that returns fixed poses
+    estimated.reader = lambda obs: poses
+    camera_policy = ComposedPolicy(SimpleNamespace(), [estimated, f])
     timed = resting_filter_times(camera_policy, SimpleNamespace(joint_positions=joints), 20)
     assert timed["n"] == 20 and 0 < timed["median_ms"] <= timed["p99_ms"]
-    assert resting_filter_times(SimpleNamespace(), None) is None  # a policy without one
+    bare = ComposedPolicy(SimpleNamespace(), [])
+    assert resting_filter_times(bare, None) is None  # a policy without one

@@ -12,7 +12,7 @@ import pytest
 
 from control.home_poses import HomePoses
 from control.trajectory import PathLimits, minimum_jerk_path
-from switchvla.policy.sampling import (
+from switchvla.policies.switchvla.sampling import (
     ADVANCE,
     FORWARD,
     ROLLBACK,

@@ -17,14 +17,18 @@ from omegaconf import OmegaConf
 
 from switchvla.config import compose_config
 from switchvla.data.lerobot_reader import DatasetReader
-from switchvla.policy.checkpoint import read_checkpoint
-from switchvla.train import TrainSettings, learning_rate, main, prepare_overrides
+from switchvla.policies.checkpoint import read_checkpoint
+from switchvla.training.trainer import TrainSettings, learning_rate, main, prepare_overrides
 from tests.policy.helpers import TOP_CAMERA, WRIST_CAMERA
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def command(dataset: Path, run_dir: Path, steps: int, *extra: str) -> list[str]:
+    """A tiny training run; the camera (rgb) observation unless `extra` names another."""
+    observation = (
+        [] if any("policy.observation=" in e for e in extra) else ["policy.observation=rgb"]
+    )
     return [
         "scene=workstation1",
         "policy=switchvla",
@@ -38,6 +42,7 @@ def command(dataset: Path, run_dir: Path, steps: int, *extra: str) -> list[str]:
         "train.eval_samples=8",
         "train.threads=1",
         f"train.run_dir={run_dir}",
+        *observation,
         *extra,
     ]
 
@@ -138,7 +143,7 @@ def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path):
 
 
 def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path):
-    from switchvla.policy.ship import model_card
+    from switchvla.training.ship import model_card
 
     first, longer = tmp_path / "first", tmp_path / "longer"
     main(command(dataset_dir, first, 2))
@@ -182,7 +187,7 @@ def test_object_position_loss_trains_and_is_evaluated(dataset_dir, tmp_path):
         row = list(csv.DictReader(handle))[-1]
     assert 0.0 < float(row["eval_object_xy_mse"]) < 100.0
     assert float(row["train_object_position"]) > 0.0
-    from switchvla.policy.ship import model_card
+    from switchvla.training.ship import model_card
 
     card = model_card(run, "aux")
     assert "; object-position loss 0.1)" in card
@@ -205,7 +210,7 @@ def test_table5_variants_train(dataset_dir, tmp_path, policy):
 
 def test_a_baseline_given_the_switch_samples_says_so_on_its_card(dataset_dir, tmp_path):
     """vla_base is forward samples only; with `policy.p_cur` < 1 it is another model."""
-    from switchvla.policy.ship import ship
+    from switchvla.training.ship import ship
 
     run = tmp_path / "run"
     main(command(dataset_dir, run, 1, "policy=vla_base", "policy.p_cur=0.7"))
@@ -249,7 +254,7 @@ def test_two_process_ddp(dataset_dir, tmp_path):
 
 
 def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
-    from switchvla.policy.ship import ship
+    from switchvla.training.ship import ship
 
     run = tmp_path / "run"
     main(command(dataset_dir, run, 2, "train.lr_schedule=cosine", "train.lr_min=1e-5"))
@@ -306,8 +311,8 @@ def test_eval_renders_the_wrist_views_the_checkpoint_was_trained_on(dataset_dir,
 
 def test_one_policy_trains_on_both_workstations(dataset_dir, tmp_path):
     from switchvla.config import load_config
-    from switchvla.policy.loading import check_compatible
-    from switchvla.policy.ship import model_card
+    from switchvla.policies.loading import check_compatible
+    from switchvla.training.ship import model_card
     from tests.policy.helpers import TASKS, TASKS_WS2, make_dataset
 
     ws2 = make_dataset(tmp_path / "ws2", scene="workstation2", tasks=TASKS_WS2)
@@ -339,9 +344,9 @@ def test_relative_actions_train_on_offsets_from_the_state(dataset_dir, tmp_path)
     less the state at its frame (the grippers stay absolute), with stats fitted on them; the
     checkpoint says so, so that run time adds the state back."""
     from switchvla.config import load_config
-    from switchvla.policy.configuration_switchvla import make_config
-    from switchvla.policy.data import TrainingData
-    from switchvla.train import path_limits
+    from switchvla.policies.switchvla.configuration_switchvla import make_config
+    from switchvla.training.batches import TrainingData
+    from switchvla.training.trainer import path_limits
 
     run = tmp_path / "relative"
     main(command(dataset_dir, run, 2, "policy.relative_actions=true"))

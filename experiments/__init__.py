@@ -1,0 +1,1 @@
+"""Research tools outside the product: probes, localization, hand-follow, rollout recording."""

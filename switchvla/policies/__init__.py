@@ -1,0 +1,1 @@
+"""Policies: the interface every policy implements, checkpoints, `load_policy`; a folder each."""

@@ -1,0 +1,1 @@
+"""What the policies share: flow matching, ensembling, normalisation, images, language."""

@@ -1,0 +1,1 @@
+"""The pose estimator: camera images and joints -> every object's pose."""

@@ -1,0 +1,1 @@
+"""The SwitchVLA policy: configuration, modeling, processor, sampler and the run-time policy."""

@@ -1,1 +1,0 @@
-"""Policies: the interface every policy (learned or scripted) implements, and SwitchVLA."""

@@ -1,0 +1,1 @@
+"""Run-time additions that wrap any policy: estimated poses, the resting filter, the regrasp."""
