@@ -20,10 +20,11 @@ from control.trajectory import PathLimits
 from switchvla.data.lerobot_reader import first_actions
 from switchvla.data.union import DatasetUnion
 from switchvla.policies.common.action_frame import mask_of, to_relative
-from switchvla.policies.common.language import InstructionEncoder, InstructionTokens
+from switchvla.policies.common.language import InstructionTokens
 from switchvla.policies.common.normalization import NormStats
 from switchvla.policies.switchvla.configuration_switchvla import SwitchVLAConfig
 from switchvla.policies.switchvla.modeling_switchvla import POSE_DIM, ModelInputs, Targets
+from switchvla.policies.switchvla.processor_switchvla import SwitchVLAProcessor
 from switchvla.policies.switchvla.sampling import (
     SwitchSampler,
     command_sequence,
@@ -132,6 +133,7 @@ class TrainingData:
                 else self._relative_forward_chunks(train_frames, split_seed)
             ),
         }
+        self.processor = SwitchVLAProcessor(config, self.stats)
         needs = [
             what
             for what, used in (
@@ -219,10 +221,10 @@ class TrainingData:
             return np.zeros(0, dtype=np.int64)
         return np.concatenate([np.arange(*self.sample_bounds[e]) for e in episodes])
 
-    def tokens(self, encoder: InstructionEncoder) -> InstructionTokens:
+    def tokens(self) -> InstructionTokens:
         """The (n_tasks, L, ...) instruction table, computed once."""
         if self.instruction_tokens is None:
-            self.instruction_tokens = encoder(self.tasks.instructions)
+            self.instruction_tokens = self.processor.instructions(self.tasks.instructions)
         return self.instruction_tokens
 
     # --- batches ------------------------------------------------------------------------------
@@ -252,16 +254,15 @@ class TrainingData:
                 )
             )
         actions = np.stack([s.actions for s in samples])
-        if self.relative is not None:
-            actions = to_relative(actions, arrays.state[frames], self.relative)
+        processor = self.processor
         batch = Batch(
-            state=self.stats["state"].normalize(arrays.state[frames]),
+            state=processor.state(arrays.state[frames]),
             l_pre=np.array([s.l_pre for s in samples], dtype=np.int64),
             l_cur=np.array([s.l_cur for s in samples], dtype=np.int64),
             c_pre=np.array([s.c_pre for s in samples], dtype=np.float32),
             behavior=np.array([s.behavior for s in samples], dtype=np.int64),
             contact=np.array([s.contact for s in samples], dtype=np.float32),
-            actions=self.stats["action"].normalize(actions),
+            actions=processor.actions_to_model(actions, arrays.state[frames]),
         )
         if self.frames is not None:
             order = np.argsort(frames)  # memmap reads in file order, then back to batch order
@@ -269,7 +270,7 @@ class TrainingData:
             images[order] = self.frames[np.asarray(frames)[order]]
             batch.images = images
         if self.config.observation == "state":
-            batch.object_poses = self.stats["object_poses"].normalize(arrays.object_poses[frames])
+            batch.object_poses = processor.object_poses(arrays.object_poses[frames])
         if "object_xy" in self.stats:
             batch.object_xy = self.stats["object_xy"].normalize(self.object_xy(frames))
         return batch

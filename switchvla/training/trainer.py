@@ -57,7 +57,6 @@ from switchvla.policies.checkpoint import (
     resolve_checkpoint,
     save_checkpoint,
 )
-from switchvla.policies.common.language import InstructionEncoder
 from switchvla.policies.switchvla.configuration_switchvla import SwitchVLAConfig, make_config
 from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel, count_parameters
 from switchvla.policies.switchvla.policy_switchvla import InferenceSettings
@@ -392,8 +391,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     barrier(process)  # rank 0 has decoded the frames; the others map the same file
     if not process.main:
         data = load_data(False)
-    encoder = InstructionEncoder(config)
-    tokens = data.tokens(encoder).to(process.device)
+    tokens = data.tokens().to(process.device)
 
     torch.manual_seed(settings.seed)  # identical initial weights on every rank
     model = SwitchVLAModel(config).to(process.device)

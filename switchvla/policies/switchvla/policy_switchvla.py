@@ -37,13 +37,11 @@ from typing import Any
 import numpy as np
 import torch
 
-from switchvla.policies.common.action_frame import mask_of, to_absolute
 from switchvla.policies.common.ensembling import TemporalEnsembler
-from switchvla.policies.common.images import resize_frames
-from switchvla.policies.common.language import InstructionEncoder
 from switchvla.policies.common.normalization import NormStats
 from switchvla.policies.interface import PolicyOutput
 from switchvla.policies.switchvla.modeling_switchvla import ModelInputs, SwitchVLAModel
+from switchvla.policies.switchvla.processor_switchvla import SwitchVLAProcessor
 from switchvla.policies.switchvla.sampling import ADVANCE, FORWARD, ROLLBACK
 from switchvla.policies.task_table import TaskTable
 from switchvla.sim.observation import Observation
@@ -136,9 +134,8 @@ class SwitchVLAPolicy:
                 f"gripper_dims {outside} outside the action's {self.config.action_dim} entries"
             )
         self.stats, self.tasks = stats, tasks
-        self.relative = mask_of(self.config)
+        self.processor = SwitchVLAProcessor(self.config, stats)
         self.home_poses = home_poses or {}
-        self.encoder = InstructionEncoder(self.config)
         self.ensembler = TemporalEnsembler(
             self.settings.ensemble_horizon,
             self.settings.ensemble_m,
@@ -254,25 +251,16 @@ class SwitchVLAPolicy:
 
     # --- model inputs and outputs ---------------------------------------------------------------
     def observation_inputs(self, observation: Observation) -> ModelInputs:
-        config = self.config
-        state = self.stats["state"].normalize(observation.joint_positions)[None]
+        config, processor = self.config, self.processor
+        state = processor.state(observation.joint_positions)[None]
         images = poses = None
         if config.observation == "rgb":
-            missing = [c for c in config.cameras if c not in observation.images]
-            if missing:
-                raise ValueError(
-                    f"observation lacks cameras {missing} (has {sorted(observation.images)}); "
-                    "the policy needs sim.render and these cameras in sim.cameras"
-                )
-            frames = [
-                resize_frames(observation.images[c], config.image_size) for c in config.cameras
-            ]
-            images = torch.from_numpy(np.stack(frames)[None])
+            images = torch.from_numpy(processor.images(observation.images)[None])
         else:
-            vector = np.concatenate([observation.object_poses[n] for n in config.object_names])
-            poses = torch.from_numpy(self.stats["object_poses"].normalize(vector)[None])
-        l_cur = self.encoder([self.l_cur])
-        l_pre = self.encoder([self.l_pre]) if config.use_previous_instruction else None
+            vector = processor.pose_vector(observation.object_poses)
+            poses = torch.from_numpy(processor.object_poses(vector)[None])
+        l_cur = processor.instructions([self.l_cur])
+        l_pre = processor.instructions([self.l_pre]) if config.use_previous_instruction else None
         return ModelInputs(
             state=torch.from_numpy(state),
             l_cur=l_cur,
@@ -286,10 +274,10 @@ class SwitchVLAPolicy:
         prediction = self.model.sample(
             inputs, num_steps=self.settings.num_steps, generator=self.generator
         )
-        actions = self.stats["action"].denormalize(prediction.actions[0].cpu().numpy())
-        if self.relative is not None:  # offsets from the joints the chunk was planned at
-            state = self.stats["state"].denormalize(inputs.state[0].cpu().numpy())
-            actions = to_absolute(actions, state, self.relative)
+        joints = None
+        if self.processor.relative is not None:  # offsets from the joints it was planned at
+            joints = self.stats["state"].denormalize(inputs.state[0].cpu().numpy())
+        actions = self.processor.actions_from_model(prediction.actions[0].cpu().numpy(), joints)
         contact = (
             None
             if prediction.contact_probability is None
