@@ -20,7 +20,7 @@ check its names at load.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
@@ -29,10 +29,11 @@ from control.limits.configuration_limit import ConfigurationLimit
 from control.limits.gripper_limit import GripperLimit
 from control.limits.limit import Limit
 from control.limits.velocity_limit import VelocityLimit
+from robots.description import RobotConfig
 
-if TYPE_CHECKING:
-    from control.safety_filter_config import SafetyFilterConfig
-    from robots.description import RobotConfig
+#: `control.safety_filter_config.SafetyFilterConfig`, which imports this module to check its
+#: `limits`: named here without importing it back.
+FilterConfig = Any
 
 __all__ = [
     "DEFAULT_LIMITS",
@@ -52,7 +53,7 @@ class LimitContext:
     """What a factory builds its limit from: robot, config, index sets and the other limits."""
 
     def __init__(
-        self, robot: RobotConfig, config: SafetyFilterConfig, listed: tuple[str, ...]
+        self, robot: RobotConfig, config: FilterConfig, listed: tuple[str, ...]
     ) -> None:
         self.robot = robot
         self.config = config
@@ -126,7 +127,7 @@ def limit_names() -> list[str]:
     return sorted(LIMIT_FACTORIES)
 
 
-def build_limits(robot: RobotConfig, config: SafetyFilterConfig) -> dict[str, Limit]:
+def build_limits(robot: RobotConfig, config: FilterConfig) -> dict[str, Limit]:
     """The limits `config.limits` names, built in that order (name -> limit)."""
     context = LimitContext(robot, config, tuple(config.limits))
     return {name: context.limit(name) for name in config.limits}

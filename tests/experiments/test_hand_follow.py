@@ -51,8 +51,8 @@ def test_the_estimate_follows_the_joints_only_where_the_estimator_reads_them(
     assert sum(row["frames"] for row in bands.values()) <= report["frames"]
 
 
-def test_bad_arguments_are_refused(tmp_path):
-    with pytest.raises(SystemExit):
+def test_bad_arguments_are_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as refused:
         main(
             [
                 "--scene",
@@ -67,6 +67,7 @@ def test_bad_arguments_are_refused(tmp_path):
                 "0",
             ]
         )
+    assert refused.value.code == 2 and "--radius must be > 0" in capsys.readouterr().err
     with pytest.raises(SystemExit, match="cannot read the pose estimator"):
         main(
             [

@@ -19,8 +19,10 @@ def test_each_encoder_regresses_the_placements(dataset_dir, tmp_path, encoder):
         assert math.isfinite(row["rmse_cm"]) and row["mean_placement_rmse_cm"] >= 0.0
 
 
-def test_bad_arguments_are_refused(dataset_dir, tmp_path):
-    with pytest.raises(SystemExit):
+def test_bad_arguments_are_refused(dataset_dir, tmp_path, capsys):
+    with pytest.raises(SystemExit) as refused:
         main(["--dataset", str(dataset_dir), "--steps", "0"])
+    assert refused.value.code == 2
+    assert "--steps and --frames-per-episode must be >= 1" in capsys.readouterr().err
     with pytest.raises(SystemExit, match=r"^error: .*none"):
         main(["--dataset", str(tmp_path / "none"), "--cache-dir", str(tmp_path / "c")])

@@ -78,10 +78,12 @@ def test_rollout_seeds_give_every_trial_its_own_layout():
     assert sorted(seeds) == list(range(5000, 5006))
 
 
-def test_bad_arguments_are_refused(tmp_path):
-    with pytest.raises(SystemExit):
-        main(["--scene", "nowhere", "--policy", "scripted", "--out", str(tmp_path)])
-    with pytest.raises(SystemExit):
-        main(["--policy", str(tmp_path / "none"), "--out", str(tmp_path)])
-    with pytest.raises(SystemExit):
-        main(["--policy", "scripted", "--trials", "0", "--out", str(tmp_path)])
+def test_bad_arguments_are_refused(tmp_path, capsys):
+    for argv, message in (
+        (["--scene", "nowhere", "--policy", "scripted"], "unknown scene 'nowhere'; valid:"),
+        (["--policy", str(tmp_path / "none")], "no such checkpoint (or use 'scripted')"),
+        (["--policy", "scripted", "--trials", "0"], "--trials and --workers must be at least 1"),
+    ):
+        with pytest.raises(SystemExit) as refused:
+            main([*argv, "--out", str(tmp_path)])
+        assert refused.value.code == 2 and message in capsys.readouterr().err

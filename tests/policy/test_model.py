@@ -3,6 +3,8 @@ the `from_pretrained` path on a tiny random Florence-2 saved to a temp folder.""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 import torch
 
@@ -195,8 +197,15 @@ def test_condition_changes_the_prediction(tiny_config, encoder):
     inputs, _ = inputs_for(tiny_config, encoder)
     noise = torch.randn(B, tiny_config.chunk_size, 16)
     first = model.sample(inputs, noise=noise).actions
-    inputs.c_pre = 1.0 - inputs.c_pre
-    assert not torch.allclose(model.sample(inputs, noise=noise).actions, first)
+    assert torch.equal(model.sample(inputs, noise=noise).actions, first)  # same in: same out
+    flipped = replace(inputs, c_pre=1.0 - inputs.c_pre)
+    swapped = ["slide open upper cabinet", "pick up lemon place on plate"] * 2  # l_cur was
+    other_task = replace(inputs, l_cur=encoder(swapped[:B]))  # lemon, cabinet, lemon
+    for changed in (flipped, other_task):
+        difference = (model.sample(changed, noise=noise).actions - first).abs()
+        # Every sample's chunk moves. The same inputs give bit-identical chunks (above), so a
+        # mean change of 1e-6 is the condition's (an untrained net: about 3e-5, not float noise).
+        assert (difference.flatten(1).mean(1) > 1e-6).all(), difference.flatten(1).mean(1)
 
 
 def test_bad_config_names_the_field():

@@ -223,12 +223,14 @@ def test_the_orientation_entries_weigh_as_configured(dataset_dir, tmp_path):
     assert torch.all(weight[:, :3] == 1.0) and torch.all(weight[:, 3:] == 0.5)
 
 
-def test_bad_arguments_are_refused(tmp_path):
-    with pytest.raises(SystemExit):
-        main(["train", "--dataset", "d", "--out", str(tmp_path), "--steps", "0"])
-    with pytest.raises(SystemExit):
-        main(["train", "--dataset", "d", "--out", str(tmp_path), "--image-size", "0"])
-    with pytest.raises(SystemExit):
-        main(["train", "--dataset", "d", "--out", str(tmp_path), "--quaternion-weight", "-1"])
+def test_bad_arguments_are_refused(tmp_path, capsys):
+    for flag, value, message in (
+        ("--steps", "0", "--steps, --batch-size, --eval-every and --image-size must be >= 1"),
+        ("--image-size", "0", "--steps, --batch-size, --eval-every and --image-size must be >= 1"),
+        ("--quaternion-weight", "-1", "--quaternion-weight -1.0: must be >= 0"),
+    ):
+        with pytest.raises(SystemExit) as refused:
+            main(["train", "--dataset", "d", "--out", str(tmp_path), flag, value])
+        assert refused.value.code == 2 and message in capsys.readouterr().err
     with pytest.raises(SystemExit, match=r"^error: "):
         main(["train", "--dataset", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
