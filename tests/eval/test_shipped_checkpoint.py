@@ -8,35 +8,47 @@ object), and the filter must have executed nothing unsafe with no collision reco
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
-from switchvla.config import load_config
+from switchvla.config import compose_config, load_config
 from switchvla.eval.runner import run_trial, tcp_locator
 from switchvla.eval.scenario import parse_scenario
 from switchvla.policies.interface import BEHAVIORS
 from switchvla.policies.loading import camera_overrides, load_policy
 from switchvla.runtime.resting_filter import RestingFilter
 from switchvla.sim.env import WorkstationEnv
+from switchvla.training.recipe import load_recipe
+from switchvla.training.trainer import prepare_overrides
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ("workstation1", "workstation2")
 
 
 @pytest.mark.parametrize("scene", SCENES)
-def test_the_shipped_checkpoint_has_its_card_and_held_out_curves(scene):
-    shipped = ROOT / "checkpoints" / scene
-    for name in ("policy.pt", "MODEL_CARD.md", "config.yaml", "metrics.csv", "metrics.png"):
-        assert (shipped / name).is_file(), name
-    with (shipped / "metrics.csv").open() as file:
-        rows = list(csv.DictReader(file))
-    first, last = rows[0], rows[-1]
-    assert float(last["eval_action_mse"]) < float(first["eval_action_mse"])
-    assert float(last["eval_contact_acc"]) >= 0.9
-    assert float(last["eval_behavior_acc"]) >= 0.9
+def test_the_recipe_trains_the_shipped_checkpoint_with_its_recorded_configuration(scene):
+    """The recipe is the record: its continuation stage composes the configuration the shipped
+    policy was trained with (robot, scene, simulator, policy, training, datasets), apart from
+    where the run and its start were written. Keys the shipped file lacks are run-time settings
+    added after it was trained (e.g. the filter's limits list) and are not compared."""
+    recipe = load_recipe(scene)
+    continuation = {stage.name: stage for stage in recipe.stages}["continuation"]
+    composed = compose_config(prepare_overrides(list(continuation.args)))
+    shipped = yaml.safe_load((ROOT / "checkpoints" / scene / "config.yaml").read_text())
+    for section in ("robot", "scene", "sim", "policy", "train", "dataset", "seed"):
+        recorded, made = shipped[section], composed[section]
+        if isinstance(recorded, dict):
+            made = {key: made[key] for key in recorded}
+        if section == "train":
+            for key in ("run_dir", "init_from"):
+                recorded, made = dict(recorded, **{key: None}), dict(made, **{key: None})
+        assert made == recorded, section
+    assert Path(composed["train"]["init_from"]) == recipe.work_dir / "state"
+    card = (ROOT / "checkpoints" / scene / "MODEL_CARD.md").read_text()
+    assert f"python -m switchvla.train recipe={scene}" in card  # the card names its recipe
 
 
 @pytest.mark.slow

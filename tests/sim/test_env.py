@@ -8,8 +8,34 @@ from switchvla.config import group_choices, load_config
 from tests.conftest import make_env
 
 
-def test_both_paper_workstations_exist():
-    assert {"workstation1", "workstation2"} <= set(group_choices("scene"))
+PAPER_TASKS = {  # the paper's two workstations and their four tasks each
+    "workstation1": {"lemon_to_plate", "coke_to_plate", "cookie_to_plate", "open_cabinet"},
+    "workstation2": {"red_gum_to_plate", "tissue_to_plate", "sandwich_to_plate", "push_plate"},
+}
+
+
+@pytest.mark.parametrize("scene", sorted(PAPER_TASKS))
+def test_each_paper_workstation_compiles_with_its_tasks_and_objects_on_the_table(scene):
+    """The scene config names the paper's tasks, every object a task touches is a body of the
+    compiled model, and after a reset each object rests on the table within the workspace."""
+    assert scene in group_choices("scene")
+    config = load_config([f"scene={scene}"])
+    assert {task.name for task in config.tasks} == PAPER_TASKS[scene]
+    env = make_env(scene)
+    try:
+        for task in config.tasks:
+            assert env.model.body(task.target).id > 0, task.target
+        poses = env.reset(0).object_poses
+        table = env.model.geom("table")
+        centre, half = env.data.geom_xpos[table.id], env.model.geom_size[table.id]
+        top = centre[2] + half[2]
+        assert set(poses) == {o.name for o in config.scene.objects}
+        for name, pose in poses.items():
+            assert np.all(np.isfinite(pose)), name
+            assert np.all(np.abs(pose[:2] - centre[:2]) < half[:2]), (name, pose[:3])
+            assert top < pose[2] < top + 0.15, (name, pose[2], top)  # resting on the table
+    finally:
+        env.close()
 
 
 def test_scene_steps_at_15_hz_without_mujoco_warnings(scene_env):
