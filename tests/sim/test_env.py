@@ -7,7 +7,6 @@ import pytest
 from switchvla.config import group_choices, load_config
 from tests.conftest import make_env
 
-
 PAPER_TASKS = {  # the paper's two workstations and their four tasks each
     "workstation1": {"lemon_to_plate", "coke_to_plate", "cookie_to_plate", "open_cabinet"},
     "workstation2": {"red_gum_to_plate", "tissue_to_plate", "sandwich_to_plate", "push_plate"},
