@@ -5,7 +5,7 @@
 # resting_filter (switchvla/runtime/resting_filter.py): a resting object's estimate is the mean
 # of its estimates weighed by how far the nearest TCP was, held through the frames where one is
 # near (there the top view is occluded and the estimate follows the hand); raw again once a TCP
-# within grasp_m closes its gripper on it. README, "Resting objects averaged".
+# within grasp_m closes its gripper on it. docs/experiments/19-resting-filter.md.
 resting_filter:
   enabled: true
   objects: picked        # picked: the targets of the scene's pick_place tasks; or a list

@@ -1,5 +1,5 @@
 # Run-time recovery around every learned policy (switchvla/runtime/regrasp.py); not stored in
-# checkpoints. README, "A gripper closed on nothing is reopened".
+# checkpoints. docs/experiments/20-regrasp.md.
 #
 # regrasp: a gripper measured and commanded under empty_m (no picked object holds the fingers
 # that close) for confirm_steps steps, its TCP within near_m of a picked object as the policy

@@ -3,11 +3,11 @@ pose estimator.
 
 Per frame the estimator is off by about a centimetre, and worst where it decides a pick:
 with a hand over the object the top view is occluded and the estimate follows the joints
-(README, "What limits the learned policies now"). Closed loop on workstation2 one approach in
+(docs/experiments/open-limits.md). Closed loop on workstation2 one approach in
 five closed with the estimate over 2 cm off. An object that rests does not move, so its
 frames can be averaged; frames with a hand near it weigh less or nothing, since they are
 the biased ones (an arm 20-30 cm away already pulls the estimate), and through them the
-average holds (README, "Resting objects averaged").
+average holds (docs/experiments/19-resting-filter.md).
 
 Each filtered object is in one of two states:
 - resting: the output is the mean of its estimates, each weighed by how far the nearest TCP
@@ -47,7 +47,7 @@ PICKED = "picked"
 
 @dataclass(frozen=True)
 class RestingFilterSettings:
-    """`configs/perception/default.yaml`, `resting_filter:` (README, "Resting objects
+    """`configs/perception/default.yaml`, `resting_filter:` (docs/experiments/19-resting-filter.md; "Resting objects
     averaged")."""
 
     enabled: bool = True
@@ -248,7 +248,7 @@ class RestingFilter(Addition):
 
     def frame_weight(self, distance: float) -> float:
         """0 with a TCP within `near_m`, 1 with every TCP beyond `far_m`, quadratic between:
-        the estimate follows an arm even 20-30 cm away (README, "Resting objects averaged")."""
+        the estimate follows an arm even 20-30 cm away (docs/experiments/19-resting-filter.md)."""
         s = self.settings
         return float(np.clip((distance - s.near_m) / (s.far_m - s.near_m), 0.0, 1.0) ** 2)
 

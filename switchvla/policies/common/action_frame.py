@@ -6,7 +6,7 @@ chunk was planned at (the grippers stay absolute: an opening is a width, not a m
 policy that has to output an absolute joint configuration must map pixels to all seven joint
 angles to within the grasp tolerance; an offset only has to say which way and how far from
 where the arm is, and each new chunk starts again from the measured joints. Measured on
-workstation1 it did worse than absolute targets (README, "Relative arm actions").
+workstation1 it did worse than absolute targets (docs/experiments/12-relative-actions.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The SwitchVLA training sampler (Algorithm 1, corrected as in DESIGN.md section 2).
+"""The SwitchVLA training sampler (Algorithm 1, corrected as in docs/design.md, "The method").
 
 One demonstration frame t of task l becomes one of three training samples:
 
