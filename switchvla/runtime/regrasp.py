@@ -3,8 +3,8 @@
 A pick fails most often at the grasp: the hand arrives 1-2 cm off a box whose sides leave
 1-1.2 cm of finger clearance, a finger lands on it, the gripper closes beside it. The
 demonstrations never show a closed, empty hand, so the contact head then reads 1.0, the
-policy lifts as if carrying and hovers until the trial halts (docs/experiments/20-regrasp.md; "What limits the
-learned policies now"). Demonstrations of such recoveries did not teach it: beside an object
+policy lifts as if carrying and hovers until the trial halts (docs/experiments/20-regrasp.md).
+Demonstrations of such recoveries did not teach it: beside an object
 a closed hand looks the same to the cameras whether it holds it or not. The finger width
 tells: no object the robot picks holds its fingers under `empty_m` apart.
 

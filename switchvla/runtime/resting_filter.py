@@ -47,8 +47,7 @@ PICKED = "picked"
 
 @dataclass(frozen=True)
 class RestingFilterSettings:
-    """`configs/perception/default.yaml`, `resting_filter:` (docs/experiments/19-resting-filter.md; "Resting objects
-    averaged")."""
+    """`configs/perception/default.yaml`, `resting_filter:` (docs/experiments/19-resting-filter.md)."""
 
     enabled: bool = True
     objects: str | tuple[str, ...] = PICKED

@@ -29,7 +29,8 @@ class EstimatorTraining:
     image_size: int = 64
     #: Loss weight of the quaternion entries against the positions'. A 2 cm position error is
     #: what fails a pick; weighed as much as the positions (1.0) the orientation came out no
-    #: better on workstation2's boxes and the positions worse (docs/experiments/16-ws2-pose-pipeline.md).
+    #: better on workstation2's boxes and the positions worse
+    #: (docs/experiments/16-ws2-pose-pipeline.md).
     quaternion_weight: float = 0.1
     #: An estimator to start from (its weights and normalisation; a fresh optimiser and
     #: schedule): fine-tuning on added data, e.g. closed-loop rollouts (`experiments.rollouts`).

@@ -71,7 +71,8 @@ log = logging.getLogger("switchvla.train")
 EXTRA_KEYS = ("dataset",)
 GROUPS = {"policy": "switchvla", "train": "default"}
 #: constant: the paper's (appendix A.4); cosine: half a cosine from `lr` down to `lr_min` at
-#: `steps` (on workstation2 it lowered held-out error and did worse closed loop; docs/experiments/06-cosine-lr.md).
+#: `steps` (on workstation2 it lowered held-out error and did worse closed loop;
+#: docs/experiments/06-cosine-lr.md).
 LR_SCHEDULES = ("constant", "cosine")
 
 

@@ -18,7 +18,8 @@ class PoseEstimatorConfig:
     keypoint_channels: int = 32
     hidden: int = 512
     #: The head also reads the joints. They place an object in the hand, but near a grasp
-    #: they also let the estimate of a resting object follow the hand (docs/experiments/17-estimate-follows-the-hand.md).
+    #: they also let the estimate of a resting object follow the hand
+    #: (docs/experiments/17-estimate-follows-the-hand.md).
     joints: bool = True
     #: Wrist heads: each wrist camera's keypoints and its TCP's pose -> every object's
     #: position relative to that TCP, placed in the world by the exact kinematics
