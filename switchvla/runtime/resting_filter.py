@@ -47,7 +47,8 @@ PICKED = "picked"
 
 @dataclass(frozen=True)
 class RestingFilterSettings:
-    """`configs/perception/default.yaml`, `resting_filter:` (docs/experiments/19-resting-filter.md)."""
+    """`configs/perception/default.yaml`, `resting_filter:`
+    (docs/experiments/19-resting-filter.md)."""
 
     enabled: bool = True
     objects: str | tuple[str, ...] = PICKED

@@ -1,14 +1,14 @@
 """Object poses read off the camera images: the perception half of a camera policy.
 
 Given every object's pose, the state-observation policy meets the switching targets; the
-end-to-end camera policies, at the same budget and the same error on the demonstrations,
-still close 2 cm off the small objects (docs/experiments/13-state-observation-diagnostic.md).
-This module trains what they lack on its own: a `PoseEstimator` (per camera, `keypoints.KeypointEncoder`'s
-spatial-softmax keypoints; with the joints, a 3-layer MLP to every object's 7-D pose) on
-every frame of the demonstrations, supervised by the poses the simulator recorded, as the
-policy's object-position head is. At run time `runtime.estimated_poses` puts its estimates in
-place of the observation's poses before a state-observation policy sees them, so the pair
-reads only images, joints and language; the simulator's poses are never passed on.
+end-to-end camera policies, at the same budget and the same error on the demonstrations, still
+close 2 cm off the small objects (docs/experiments/13-state-observation-diagnostic.md). This
+module trains what they lack on its own: a `PoseEstimator` (per camera,
+`keypoints.KeypointEncoder`'s spatial-softmax keypoints; with the joints, a 3-layer MLP to every
+object's 7-D pose) on every frame of the demonstrations, supervised by the poses the simulator
+recorded, as the policy's object-position head is. At run time `runtime.estimated_poses` puts
+its estimates in place of the observation's poses before a state-observation policy sees them,
+so the pair reads only images, joints and language; the simulator's poses are never passed on.
 
     python -m switchvla.training.estimator train --dataset D [D ...] --out DIR
     python -m switchvla.training.estimator score DIR/pose_estimator.pt --dataset D [D ...]

@@ -3,8 +3,8 @@
 A wrist camera is rigid on its hand, so where it sees an object relative to the TCP is a
 function of its image alone; placing that in the world is the arm's forward kinematics,
 which an MLP that reads joints has to learn to a centimetre and does not
-(docs/experiments/18-hand-relative-estimator.md). `HandFrames` computes it exactly with the controller's Pinocchio model,
-so the estimator's wrist heads only read the image.
+(docs/experiments/18-hand-relative-estimator.md). `HandFrames` computes it exactly with the
+controller's Pinocchio model, so the estimator's wrist heads only read the image.
 """
 
 from __future__ import annotations
