@@ -13,6 +13,11 @@ closed on nothing is not in contact. `--region-scale s` widens every
 object's placement region s times (evaluations keep the scene's), so that objects at the edge
 of the evaluated region lie inside the data. Per-task home poses (the mean first
 action of each task's demonstrations) are stored with the dataset.
+
+A resume must record what the dataset records: the robot, scene, cameras and their mounts,
+render size, control rate and every option above but the seed base and counts are stored in
+`meta/switchvla.json` and compared (`switchvla/expert/collection_spec.py`); a mismatch is
+refused before anything is recorded, naming each differing field with both values.
 """
 
 from __future__ import annotations
@@ -186,6 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     noise = noise if noise.sigma > 0 else None
 
     from switchvla.data.lerobot_writer import DatasetWriter
+    from switchvla.expert.collection_spec import CollectOptions, collection_spec
     from switchvla.tasks.spec import find_task
 
     overrides = [f"scene={args.scene}", *args.overrides]
@@ -194,15 +200,19 @@ def main(argv: list[str] | None = None) -> int:
         overrides += region_overrides(config, args.region_scale)
         config = load_config(overrides)
     tasks = [find_task(config.tasks, t) for t in args.tasks] if args.tasks else list(config.tasks)
+    options = CollectOptions(noise, args.prelude_fraction, args.miss_fraction, args.region_scale)
+    spec = collection_spec(config, options)
     started = time.perf_counter()
     writer = None
     if (args.out / "meta").is_dir():
-        writer = DatasetWriter(args.out)
+        writer = DatasetWriter(args.out, spec)  # refuses a dataset recorded otherwise
     have: dict[str, int] = {}
     if writer is not None:
         from switchvla.data.lerobot_reader import DatasetReader
 
-        for info in DatasetReader(args.out).episodes:
+        episodes = DatasetReader(args.out).episodes
+        _check_legacy_recording(writer, episodes, options)
+        for info in episodes:
             have[info.task] = have.get(info.task, 0) + 1
     needed = {task.name: args.episodes_per_task - have.get(task.name, 0) for task in tasks}
     total = sum(max(n, 0) for n in needed.values())
@@ -273,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
                     raise RuntimeError(f"{task_name}: more than {args.max_failures} failed seeds")
             else:
                 if writer is None:
-                    writer = DatasetWriter(args.out, dataset_spec(episode, config))
+                    writer = DatasetWriter(args.out, spec)
                 writer.write_episode(episode)
                 collected[task_name] += 1
                 progress.update(1)
@@ -290,6 +300,21 @@ def main(argv: list[str] | None = None) -> int:
     elapsed = time.perf_counter() - started
     print(f"done in {elapsed:.0f} s; failed seeds per task: {failures}")
     return 0
+
+
+def _check_legacy_recording(writer, episodes, options) -> None:
+    """A dataset created before its recording was stored: compare the options its episodes
+    noted (the writer compared its layout); refuse, releasing the dataset, on a mismatch."""
+    from switchvla.data.errors import SpecMismatchError
+    from switchvla.data.layout import SWITCHVLA_PATH
+    from switchvla.expert.collection_spec import legacy_mismatches
+
+    if writer.spec.recording is not None or not episodes:
+        return
+    differences = legacy_mismatches(episodes[0].extras, options)
+    if differences:
+        writer.close()
+        raise SpecMismatchError(writer.root / SWITCHVLA_PATH, differences)
 
 
 def _store_home_poses(writer, root: Path, tasks) -> None:

@@ -1,12 +1,18 @@
-"""`switchvla.collect` records demonstrations, resumes without duplicates, and the phases of a
-recorded episode go pre-contact -> in-contact -> post-contact."""
+"""`switchvla.collect` records demonstrations, resumes without duplicates (and only with the
+dataset's recording spec), and the phases of a recorded episode go pre-contact -> in-contact ->
+post-contact."""
 
+import json
+import shutil
 import subprocess
 import sys
 
 import numpy as np
+import pytest
 
+from switchvla.collect import main as collect_main
 from switchvla.config import load_config
+from switchvla.data.errors import SpecMismatchError
 from switchvla.data.lerobot_reader import DatasetReader
 
 
@@ -32,6 +38,24 @@ def collect(out, *extra):
         timeout=600,
         check=False,
     )
+
+
+#: A one-episode collection the resume tests reuse; `resume` runs collect in-process on it.
+LEMON = ["--scene", "workstation1", "--tasks", "R1.1", "--episodes-per-task"]
+SMALL = ["sim.image_height=64", "sim.image_width=64"]
+
+
+@pytest.fixture(scope="module")
+def one_lemon(tmp_path_factory):
+    out = tmp_path_factory.mktemp("collected") / "lemon"
+    run = collect(out, "--tasks", "R1.1", "--episodes-per-task", "1")
+    assert run.returncode == 0, run.stderr
+    return out
+
+
+def resume(out, *extra, episodes="2", overrides=()):
+    """Collect into `out` in this process: a refusal comes before any simulator starts."""
+    return collect_main([*LEMON, episodes, "--out", str(out), *extra, *SMALL, *overrides])
 
 
 def test_collect_two_episodes_then_resume_without_duplicates(tmp_path):
@@ -142,3 +166,52 @@ def test_a_demonstration_after_a_missed_grasp_starts_closed_on_nothing_beside_th
     assert collect_command("workstation1", str(out), settings).endswith(
         "--miss-fraction 1.0 --tasks lemon_to_plate --seed-base 3"
     )
+
+
+@pytest.mark.parametrize(
+    ("extra", "overrides", "named"),
+    [
+        ((), ["robot.wrist_camera.rpy=[3.0,0.0,-1.5]"],
+         r"robot\.wrist_camera\.rpy: \[3\.14159265, 0\.0, -1\.5707963\] in the dataset, "
+         r"\[3\.0, 0\.0, -1\.5\] now"),
+        (("--noise-sigma", "0.03"), [],
+         r"--noise-sigma: 0\.0 in the dataset, 0\.03 now; --noise-tau: None in the dataset, 0\.7"),
+        (("--prelude-fraction", "0.5"), [], r"--prelude-fraction: 0\.0 in the dataset, 0\.5 now"),
+        ((), ["sim.image_height=96"], r"image_size: \(64, 64\) in the dataset, \(96, 64\) now"),
+        ((), ["sim.control_hz=30"], r"sim\.control_hz: 15 in the dataset, 30 now"),
+    ],
+    ids=["wrist-camera-mount", "noise", "prelude", "render-size", "control-rate"],
+)  # fmt: skip
+def test_resuming_with_another_recording_spec_is_refused_naming_each_field(
+    one_lemon, extra, overrides, named
+):
+    """Another mount, noise, start state, render size or rate would append episodes that
+    `meta/` does not describe: refused, both values named, nothing appended, lock released."""
+    with pytest.raises(SpecMismatchError, match=named):
+        resume(one_lemon, *extra, overrides=overrides)
+    reader = DatasetReader(one_lemon)
+    assert reader.num_episodes == 1
+    assert reader.spec.recording["robot.wrist_camera.rpy"] == [3.14159265, 0.0, -1.5707963]
+    assert reader.spec.recording["--noise-sigma"] == 0.0
+    assert resume(one_lemon, episodes="1") == 0  # the dataset's own settings still resume
+
+
+def test_a_dataset_from_before_the_recording_was_stored_resumes_on_what_it_records(
+    one_lemon, tmp_path
+):
+    """Its layout (wrist camera, render size, rate) and the options its episodes noted are
+    compared; what it never recorded (here the physics step) cannot be, and is accepted."""
+    old = tmp_path / "old"
+    shutil.copytree(one_lemon, old)
+    sidecar = old / "meta/switchvla.json"
+    stored = json.loads(sidecar.read_text())
+    del stored["spec"]["recording"]
+    sidecar.write_text(json.dumps(stored))
+
+    with pytest.raises(SpecMismatchError, match=r"--noise-sigma: 0\.0 in the dataset, 0\.03 now"):
+        resume(old, "--noise-sigma", "0.03")
+    with pytest.raises(SpecMismatchError, match=r"wrist_camera: \{.*'rpy': \[3\.14159265"):
+        resume(old, overrides=["robot.wrist_camera.rpy=[3.0,0.0,-1.5]"])
+    assert DatasetReader(old).num_episodes == 1
+    assert resume(old, episodes="1", overrides=["sim.physics_dt=0.001"]) == 0
+    assert DatasetReader(old).spec.recording is None  # not claimed after the fact

@@ -16,3 +16,23 @@ class DatasetError(RuntimeError):
         self.path = Path(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}")
+
+
+class SpecMismatchError(DatasetError, ValueError):
+    """A dataset reopened to append with a spec (layout or recording) other than its own.
+
+    Appending would mix episodes made differently under one `meta/` that describes only the
+    first kind; the message lists every differing field with the dataset's and the new value.
+    Also a `ValueError`, as reopening with another spec was before it had its own class.
+    """
+
+    def __init__(self, path: str | Path, differences: list[tuple[str, object, object]]) -> None:
+        self.differences = differences
+        listed = "; ".join(
+            f"{name}: {old!r} in the dataset, {new!r} now" for name, old, new in differences
+        )
+        super().__init__(
+            path,
+            f"the dataset was recorded with another spec; differing fields: {listed} "
+            "(append with the dataset's settings, or write a new dataset)",
+        )

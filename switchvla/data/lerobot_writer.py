@@ -27,7 +27,7 @@ import pyarrow.parquet as pq
 from switchvla.data.atomic import clear_staging, jsonable, staged_path, write_json
 from switchvla.data.entry import EpisodeEntry, read_entry, read_table, with_entry
 from switchvla.data.episode import EpisodeRecord
-from switchvla.data.errors import DatasetError
+from switchvla.data.errors import DatasetError, SpecMismatchError
 from switchvla.data.frames import column_array, episode_table, fixed_list
 from switchvla.data.layout import (
     LOCK_PATH,
@@ -254,11 +254,9 @@ def _resolve_spec(root: Path, sidecar: dict | None, spec: DatasetSpec | None) ->
             raise DatasetError(root / SWITCHVLA_PATH, "dataset spec missing")
         return spec
     stored = DatasetSpec.from_dict(sidecar["spec"])
-    if spec is not None and spec != stored:
-        raise ValueError(
-            f"{root} was created with another spec; differing fields: {stored.differences(spec)}"
-        )
-    return stored
+    if spec is not None and (differences := stored.mismatches(spec)):
+        raise SpecMismatchError(root / SWITCHVLA_PATH, differences)
+    return stored  # a dataset keeps its spec: fields it did not record stay unrecorded
 
 
 def _scan_complete(root: Path, spec: DatasetSpec) -> list[EpisodeEntry]:

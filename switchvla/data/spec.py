@@ -1,12 +1,17 @@
 """What a dataset holds, fixed when it is created: robot layout, cameras, objects, rate.
 
 The spec is stored in `meta/switchvla.json` (LeRobot ignores it) and turned into the LeRobot
-`features` of `meta/info.json`. Reopening a dataset with a different spec is an error that names
-the fields that differ, so a resumed collection cannot silently mix layouts.
+`features` of `meta/info.json`. Besides the layout it may hold the `recording`: how the episodes
+were made (config keys and command-line options, flat), so that a resumed collection cannot
+append episodes rendered or driven differently. Reopening a dataset with a different spec is a
+`SpecMismatchError` naming each differing field with both values. A field the stored spec
+leaves unrecorded (None, or a recording key it lacks: datasets written before it was recorded)
+is not compared, since nothing says what the old episodes used.
 """
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -43,6 +48,10 @@ class DatasetSpec:
     #: The scene's top camera (`CameraConfig.to_dict`) the images were rendered with; None: not
     #: recorded (datasets written before it was).
     top_camera: dict[str, Any] | None = None
+    #: How the episodes were recorded: dotted key -> JSON value, e.g. `robot.wrist_camera.rpy`
+    #: or `--noise-sigma` (`switchvla.expert.recording`); None: not recorded (datasets written
+    #: before it was, or by tools that record none).
+    recording: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         for name in ("joint_names", "cameras", "object_names", "arm_names"):
@@ -55,6 +64,12 @@ class DatasetSpec:
                 except (TypeError, ValueError) as error:
                     raise ValueError(f"dataset spec {name} invalid: {error}") from None
                 object.__setattr__(self, name, record)
+        if self.recording is not None:  # JSON form, so a spec read back compares equal
+            try:
+                record = json.loads(json.dumps(dict(self.recording), allow_nan=False))
+            except (TypeError, ValueError) as error:
+                raise ValueError(f"dataset spec recording invalid: {error}") from None
+            object.__setattr__(self, "recording", record)
         self.validate()
 
     def validate(self) -> None:
@@ -113,6 +128,21 @@ class DatasetSpec:
 
     def differences(self, other: DatasetSpec) -> list[str]:
         return [f.name for f in fields(self) if getattr(self, f.name) != getattr(other, f.name)]
+
+    def mismatches(self, other: DatasetSpec) -> list[tuple[str, Any, Any]]:
+        """(field, ours, other's) for each field that differs, the recording key by key;
+        fields and recording keys this (stored) spec does not record are skipped."""
+        found: list[tuple[str, Any, Any]] = []
+        for f in fields(self):
+            ours, theirs = getattr(self, f.name), getattr(other, f.name)
+            if ours is None or ours == theirs:
+                continue
+            if f.name != "recording":
+                found.append((f.name, ours, theirs))
+                continue
+            now = theirs or {}
+            found.extend((k, v, now[k]) for k, v in ours.items() if k in now and v != now[k])
+        return found
 
     # --- the LeRobot view ---------------------------------------------------------------------
     @property

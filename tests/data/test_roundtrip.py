@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -10,7 +11,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from switchvla.data.errors import DatasetError
+from switchvla.data.errors import DatasetError, SpecMismatchError
 from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.data.lerobot_writer import DatasetWriter
 from switchvla.data.spec import DatasetSpec
@@ -149,7 +150,7 @@ def test_rewriting_a_stored_episode_changes_nothing(dataset, episodes):
 
 def test_a_different_spec_or_unfitting_episode_is_refused(dataset, episodes, tmp_path):
     spec = DatasetSpec.for_episode(episodes[0], JOINT_NAMES, fps=30)
-    with pytest.raises(ValueError, match=r"differing fields: \['fps'\]"):
+    with pytest.raises(ValueError, match=r"differing fields: fps: 15 in the dataset, 30 now \("):
         DatasetWriter(dataset, spec)
     with DatasetWriter(tmp_path / "new", DatasetSpec.for_episode(episodes[0], JOINT_NAMES)) as w:
         small = synthetic_episode("other", seed=1, length=20, image_size=(16, 16))
@@ -160,6 +161,29 @@ def test_a_different_spec_or_unfitting_episode_is_refused(dataset, episodes, tmp
         DatasetWriter(tmp_path / "nothing")
     with pytest.raises(ValueError, match="image_size"):
         DatasetSpec.for_episode(episodes[0], JOINT_NAMES, image_size=(31, 32))
+
+
+def test_a_recording_is_compared_key_by_key_and_unrecorded_keys_are_not(episodes, tmp_path):
+    """Each differing key is named with both values; a key one side lacks (a dataset from
+    before it was recorded) is not compared; a dataset without a recording keeps none."""
+    first = DatasetSpec.for_episode(episodes[0], JOINT_NAMES)
+    recorded = dataclasses.replace(first, recording={"sim.fps": 15, "cam.rpy": [0.0, 1.0]})
+    with DatasetWriter(tmp_path / "new", recorded):
+        pass
+    other = dataclasses.replace(first, recording={"sim.fps": 15, "cam.rpy": [0.0, 2.0], "x": 1})
+    with pytest.raises(SpecMismatchError, match=r"fields: cam\.rpy: \[0\.0, 1\.0\] in the dataset, "
+                       r"\[0\.0, 2\.0\] now \(") as caught:  # fmt: skip
+        DatasetWriter(tmp_path / "new", other)
+    assert caught.value.differences == [("cam.rpy", [0.0, 1.0], [0.0, 2.0])]
+    assert isinstance(caught.value, DatasetError)
+    with DatasetWriter(tmp_path / "new", dataclasses.replace(other, recording={"x": 1})):
+        pass  # nothing both record differs
+    with DatasetWriter(tmp_path / "old", first):
+        pass
+    with DatasetWriter(tmp_path / "old", recorded) as writer:
+        assert writer.spec.recording is None  # not claimed for episodes recorded before
+    with pytest.raises(ValueError, match="recording invalid"):
+        dataclasses.replace(first, recording={"x": float("nan")})
 
 
 def test_only_one_writer_at_a_time(dataset):
