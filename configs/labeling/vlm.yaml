@@ -1,8 +1,11 @@
 # Contact labels from a vision-language model (paper appendix "Contact State Label Acquisition").
-# Any OpenAI-compatible chat-completions endpoint works (a local server too: set api_key_env: null).
+# Any OpenAI-compatible chat-completions endpoint works (a local server too: set api_key_env: null,
+# and allow_insecure_http: true unless it speaks https).
 endpoint: https://api.openai.com/v1/chat/completions
 model: gpt-4o
 api_key_env: OPENAI_API_KEY   # the key is read from this environment variable, never stored
+allow_insecure_http: false    # true accepts a plain http:// endpoint (a local server): key and
+                              # images then travel unencrypted. Redirects are never followed.
 timeout_s: 30
 max_retries: 3                # connection errors, timeouts, HTTP 429/5xx; backoff doubles
 retry_backoff_s: 2.0

@@ -4,8 +4,10 @@ The paper's pipeline (appendix "Contact State Label Acquisition"): frames at 1/3
 wrist camera of the arm the task uses, each sent with a fixed system prompt and a user
 instruction naming the task's target object; answers '1'/'0'; the gripper's opening removes
 false positives (no contact while open or shut on nothing); then nearest-neighbour imputation
-and a sliding-window mode filter. An answer that is not exactly '0' or '1' is dropped and the
-frame is filled by imputation like any unsampled one.
+and a sliding-window mode filter. An answer whose text is not exactly '0' or '1' is dropped and
+the frame is filled by imputation like any unsampled one (a `VLMError` when no answer is a
+label); an answer that is not one well-formed chat completion, a redirect, or a plain http
+endpoint not explicitly allowed is a `VLMError` or `ConfigError` (`vlm_client`).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from switchvla.labeling.base import DEFAULT_ARMS, LabelingError, acting_arm, gri
 from switchvla.labeling.gripper import GripperHeuristic
 from switchvla.labeling.imputation import densify, sample_frames
 from switchvla.labeling.png import png_data_url
-from switchvla.labeling.vlm_client import ChatClient, parse_binary_answer
+from switchvla.labeling.vlm_client import ChatClient, VLMError, check_endpoint, parse_binary_answer
 
 SYSTEM_PROMPT = (
     "You are an expert in analyzing images from robotic arm grasping operations. You will "
@@ -58,6 +60,11 @@ class VLMConfig:
     system_prompt: str = SYSTEM_PROMPT
     user_prompt: str = USER_PROMPT  # {target}: the task's target object, underscores as spaces
     gripper: GripperHeuristic = field(default_factory=GripperHeuristic)
+    #: Accept a plain http:// endpoint (a local server); off, only https:// is (`vlm_client`).
+    allow_insecure_http: bool = False
+
+    def __post_init__(self) -> None:
+        check_endpoint(self.endpoint, self.allow_insecure_http)  # before the key is looked up
 
     def client(self) -> ChatClient:
         key = None
@@ -77,6 +84,7 @@ class VLMConfig:
             retry_backoff_s=self.retry_backoff_s,
             temperature=self.temperature,
             max_tokens=self.max_tokens,
+            allow_insecure_http=self.allow_insecure_http,
         )
 
 
@@ -128,7 +136,7 @@ class VLMLabeler:
         answers = self.ask(episode, frames)
         valid = np.array([a is not None for a in answers])
         if not valid.any():
-            raise LabelingError(
+            raise VLMError(
                 f"episode {episode.task}/{episode.seed}: none of {len(frames)} answers from "
                 f"{self.config.endpoint} was '0' or '1'"
             )
@@ -159,4 +167,5 @@ class VLMLabeler:
         settings.pop("timeout_s")
         settings.pop("max_retries")
         settings.pop("retry_backoff_s")
+        settings.pop("allow_insecure_http")  # how the answers travel, not what they are
         return {"labeler": self.name, **settings}

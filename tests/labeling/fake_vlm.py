@@ -2,6 +2,7 @@
 
 It answers from the image itself: the synthetic wrist camera is red while in contact, so
 '1' when red dominates the picture, '0' otherwise (the ground truth, seen by a perfect VLM).
+`serve_redirect` is an endpoint that only redirects, to test where the API key may go.
 """
 
 from __future__ import annotations
@@ -26,9 +27,13 @@ class FakeVLM:
     requests: list[dict] = field(default_factory=list)
     headers: list[dict] = field(default_factory=list)
     failures_left: int = 0
+    body: str | None = None  # when set, every POST is answered 200 with exactly this
+    methods: list[str] = field(default_factory=list)  # of every request, GET ones included
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def answer(self, body: dict) -> tuple[int, str]:
+        if self.body is not None:
+            return 200, self.body
         if self.mode == "status_400":
             return 400, '{"error": {"message": "bad model"}}'
         url = body["messages"][1]["content"][1]["image_url"]["url"]
@@ -52,9 +57,18 @@ def serve_fake_vlm(mode: str = "truth") -> Iterator[FakeVLM]:
         def do_POST(self) -> None:
             body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
             with fake.lock:
+                fake.methods.append("POST")
                 fake.requests.append(body)
                 fake.headers.append(dict(self.headers))
-            status, text = fake.answer(body)
+            self.reply(*fake.answer(body))
+
+        def do_GET(self) -> None:  # what urllib turns a POST into on a 301/302/303 redirect
+            with fake.lock:
+                fake.methods.append("GET")
+                fake.headers.append(dict(self.headers))
+            self.reply(200, json.dumps({"choices": [{"message": {"content": "1"}}]}))
+
+        def reply(self, status: int, text: str) -> None:
             payload = text.encode()
             self.send_response(status)
             self.send_header("Content-Type", "application/json")
@@ -65,12 +79,38 @@ def serve_fake_vlm(mode: str = "truth") -> Iterator[FakeVLM]:
         def log_message(self, *args: object) -> None:
             pass
 
-    server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-    fake.url = f"http://127.0.0.1:{server.server_address[1]}/v1/chat/completions"
+    with _serving(Handler) as base:
+        fake.url = f"{base}/v1/chat/completions"
+        yield fake
+
+
+@contextmanager
+def serve_redirect(location: str, status: int = 307) -> Iterator[str]:
+    """An endpoint that answers every request with a redirect to `location`; yields its URL."""
+
+    class Handler(BaseHTTPRequestHandler):
+        def do_POST(self) -> None:
+            self.rfile.read(int(self.headers.get("Content-Length", 0)))
+            self.send_response(status)
+            self.send_header("Location", location)
+            self.send_header("Content-Length", "0")
+            self.end_headers()
+
+        def log_message(self, *args: object) -> None:
+            pass
+
+    with _serving(Handler) as base:
+        yield f"{base}/v1/chat/completions"
+
+
+@contextmanager
+def _serving(handler: type[BaseHTTPRequestHandler]) -> Iterator[str]:
+    """`handler` served on a free port of 127.0.0.1 in a thread; yields http://127.0.0.1:PORT."""
+    server = ThreadingHTTPServer(("127.0.0.1", 0), handler)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     try:
-        yield fake
+        yield f"http://127.0.0.1:{server.server_address[1]}"
     finally:
         server.shutdown()
         server.server_close()

@@ -95,6 +95,7 @@ def test_vlm_through_the_cli_against_the_fake_server(dataset, tmp_path, capsys, 
     monkeypatch.setenv("FAKE_VLM_KEY", "sk-test")
     with serve_fake_vlm() as fake:
         settings = {"endpoint": fake.url, "api_key_env": "FAKE_VLM_KEY", "window": 1}
+        settings["allow_insecure_http"] = True  # the fake server speaks plain http
         (tmp_path / "vlm.yaml").write_text(yaml.safe_dump(settings))
         config = ["--config", str(tmp_path / "vlm.yaml")]
         assert main(["--dataset", str(dataset), "--labeler", "vlm", *config, "--json"]) == 0

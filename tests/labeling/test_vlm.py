@@ -11,18 +11,20 @@ import pytest
 from PIL import Image
 
 from switchvla.data.synthetic import synthetic_episode
+from switchvla.errors import ConfigError
 from switchvla.labeling.base import LabelingError
 from switchvla.labeling.png import encode_png
 from switchvla.labeling.vlm import SYSTEM_PROMPT, VLMConfig, VLMLabeler
 from switchvla.labeling.vlm_client import ChatClient, VLMError, parse_binary_answer
 
-from .fake_vlm import serve_fake_vlm
+from .fake_vlm import serve_fake_vlm, serve_redirect
 
 LENGTH, SEGMENT = 150, (40, 100)  # samples at frames 0, 45, 90, 135: two in contact
 
 
 def config(url: str, **overrides) -> VLMConfig:
     values = {"endpoint": url, "api_key_env": "FAKE_VLM_KEY", "retry_backoff_s": 0.01, "window": 1}
+    values["allow_insecure_http"] = True  # the fake servers speak plain http on 127.0.0.1
     values.update(overrides)
     return VLMConfig(**values)
 
@@ -79,7 +81,7 @@ def test_gripper_eliminates_false_positives():
 
 def test_answers_other_than_0_or_1_are_refused():
     episode = synthetic_episode(length=LENGTH, segment=SEGMENT)
-    with serve_fake_vlm("chatty") as fake, pytest.raises(LabelingError, match="none of 4 answers"):
+    with serve_fake_vlm("chatty") as fake, pytest.raises(VLMError, match="none of 4 answers"):
         VLMLabeler(config(fake.url)).label(episode)
 
 
@@ -93,7 +95,9 @@ def test_transient_errors_are_retried():
 
 def test_http_errors_name_the_endpoint():
     with serve_fake_vlm("status_400") as fake:
-        client = ChatClient(fake.url, "gpt-4o", max_retries=3, retry_backoff_s=0.01)
+        client = ChatClient(
+            fake.url, "gpt-4o", max_retries=3, retry_backoff_s=0.01, allow_insecure_http=True
+        )
         with pytest.raises(VLMError, match=rf"VLM endpoint {fake.url} answered HTTP 400"):
             client.complete("s", "u", "data:image/png;base64,")
         assert len(fake.requests) == 1  # a client error is not retried
@@ -104,7 +108,9 @@ def test_unreachable_endpoint_names_it():
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
     url = f"http://127.0.0.1:{port}/v1/chat/completions"
-    client = ChatClient(url, "m", timeout_s=2, max_retries=1, retry_backoff_s=0.01)
+    client = ChatClient(
+        url, "m", timeout_s=2, max_retries=1, retry_backoff_s=0.01, allow_insecure_http=True
+    )
     with pytest.raises(VLMError, match=rf"VLM endpoint {url} unreachable .*after 2 attempts"):
         client.complete("s", "u", "data:image/png;base64,")
 
@@ -118,3 +124,62 @@ def test_missing_api_key_or_target_is_a_clear_error(monkeypatch):
     episode.extras.pop("target")
     with pytest.raises(LabelingError, match=r"extras\['target'\] missing"):
         VLMLabeler(config("http://127.0.0.1:9/")).label(episode)
+
+
+def test_a_plain_http_endpoint_is_refused_unless_the_config_allows_it():
+    url = "http://127.0.0.1:9/v1/chat/completions"
+    with pytest.raises(ConfigError, match=rf"VLM endpoint {url} is plain http.*allow_insecure"):
+        VLMConfig(endpoint=url)
+    with pytest.raises(ConfigError, match="plain http"):
+        ChatClient(url, "m")  # the client alone refuses it too
+    with pytest.raises(ConfigError, match="must be an https:// URL"):
+        VLMConfig(endpoint="ftp://example.org/v1")
+    with pytest.raises(ConfigError, match="allow_insecure_http must be true or false, got 'yes'"):
+        VLMConfig(endpoint=url, allow_insecure_http="yes")
+    allowed = VLMConfig(endpoint=url, api_key_env=None, allow_insecure_http=True)
+    assert allowed.client().allow_insecure_http
+    assert not VLMConfig().allow_insecure_http  # the shipped default: https only
+    assert "allow_insecure_http" not in VLMLabeler(config(url)).fingerprint()
+
+
+@pytest.mark.parametrize("status", [302, 307])
+def test_a_redirect_is_refused_and_the_key_never_reaches_the_other_server(status):
+    """urllib would resend the Bearer key to the redirect's target (as a GET for 302) and take
+    its answer as a label; refused, naming the target, before anything reaches it."""
+    with serve_fake_vlm("always_one") as other:
+        with serve_redirect(other.url, status) as url:
+            client = ChatClient(url, "m", api_key="sk-secret", allow_insecure_http=True)
+            with pytest.raises(VLMError, match=rf"redirected \(HTTP {status}\) to '{other.url}'"):
+                client.complete("s", "u", "data:image/png;base64,")
+        assert other.methods == []
+        assert not any("Authorization" in headers for headers in other.headers)
+
+
+@pytest.mark.parametrize(
+    ("body", "named"),
+    [
+        ("<html>busy</html>", "an answer that is not JSON"),
+        ('["1"]', r"no chat completion \(no 'choices' list\)"),
+        ('{"choices": []}', "0 choices where one was asked for"),
+        ('{"choices": [{"message": {"content": "1"}}, {"message": {"content": "0"}}]}',
+         "2 choices where one was asked for"),
+        ('{"choices": [{"message": {"content": 1}}]}', "a message content of type int, not text"),
+        ('{"choices": [{"message": {"content": null}}]}', "a message content of type NoneType"),
+        ('{"choices": [{"message": {"content": [{"type": "image"}]}}]}',
+         "message content parts that are not all text"),
+    ],
+    ids=["not-json", "no-choices", "no-choice", "two-choices", "number", "null", "no-text-part"],
+)  # fmt: skip
+def test_a_malformed_answer_is_refused_naming_what_is_wrong(body, named):
+    with serve_fake_vlm() as fake:
+        fake.body = body
+        client = ChatClient(fake.url, "m", allow_insecure_http=True)
+        with pytest.raises(VLMError, match=rf"VLM endpoint {fake.url} sent {named}"):
+            client.complete("s", "u", "data:image/png;base64,")
+
+
+def test_a_well_formed_answer_in_text_parts_is_joined():
+    with serve_fake_vlm() as fake:
+        fake.body = '{"choices": [{"message": {"content": [{"type": "text", "text": "1"}]}}]}'
+        client = ChatClient(fake.url, "m", allow_insecure_http=True)
+        assert client.complete("s", "u", "data:image/png;base64,") == "1"
