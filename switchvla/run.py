@@ -123,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     config = load_config([f"scene={args.scene}", *brought, *args.overrides])
     scenario_file = args.scenario or demo_scenario_path(args.scene)
     try:
-        scenario = load_scenario_file(scenario_file, config.tasks)
+        scenario = load_scenario_file(scenario_file, config.tasks, config.scene)
     except (FileNotFoundError, ValueError) as error:
         raise SystemExit(f"error: {error}") from None
     seed = args.seed if args.seed is not None else int(scenario.seed or 0)

@@ -7,6 +7,6 @@ switches:
 instructions:                    # optional text per task (null: the task's own instruction)
   - "put the coke bottle on the plate"
   - null
-object_poses:                    # optional [x, y, yaw] per object (m, m, rad)
-  coke_bottle: [0.50, -0.12, 0.0]
+object_poses:                    # optional [x, y, yaw] per object (m, m, rad): on the table,
+  coke_bottle: [0.60, -0.18, 0.0] # clear of the fixtures and of where the others may start
 seed: 3

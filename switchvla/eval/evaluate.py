@@ -110,7 +110,7 @@ def evaluation_setup(
     composed = [f"scene={scene}", f"sim.render={flag}", *brought, *overrides]
     config = load_config(composed)
     if scenario_file is not None:
-        scenarios = [load_scenario_file(scenario_file, config.tasks)]
+        scenarios = [load_scenario_file(scenario_file, config.tasks, config.scene)]
     else:
         scenarios = builtin_suite(suite, scene, config.tasks)
     return composed, config, scenarios

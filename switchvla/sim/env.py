@@ -17,15 +17,15 @@ from robots.description import RobotConfig
 from robots.mujoco_model import RobotIndex, wrist_camera_name
 from robots.pinocchio_model import RobotKinematics
 from switchvla.config import AppConfig, SimConfig, load_config
+from switchvla.errors import ScenarioError
 from switchvla.sim.observation import Observation
+from switchvla.sim.placement import PLACEMENT_CLEARANCE
 from switchvla.sim.rendering import MultiCameraRenderer
 from switchvla.sim.scene import TOP_CAMERA, build_scene_spec
 from switchvla.sim.scene_config import SceneConfig
 
 #: Seconds of physics after a reset so objects come to rest before the first observation.
 SETTLE_S = 0.3
-#: Minimum clearance (m) between sampled object footprints.
-PLACEMENT_CLEARANCE = 0.02
 
 
 class WorkstationEnv:
@@ -100,8 +100,10 @@ class WorkstationEnv:
     def reset(self, seed: int | None = None, object_xy_yaw: dict | None = None) -> Observation:
         """Home the arms, draw object poses from the scene's regions with `seed`, settle.
 
-        `object_xy_yaw` overrides the draw for named objects with (x, y, yaw) in the table frame.
+        `object_xy_yaw` overrides the draw for named objects with (x, y, yaw) in the table frame;
+        a pose that is not three finite numbers raises `ScenarioError` before anything is written.
         """
+        self._check_fixed_poses(object_xy_yaw or {})
         rng = np.random.default_rng(seed)
         mujoco.mj_resetData(self.model, self.data)
         home = self.robot.home_command
@@ -130,6 +132,20 @@ class WorkstationEnv:
             for arm_index, arm in enumerate(self.robot.arms):
                 adr = self.model.jnt_qposadr[self.model.joint(arm.prefix + mimic).id]
                 self.data.qpos[adr] = command[self.robot.gripper_index(arm_index)]
+
+    def _check_fixed_poses(self, fixed: dict) -> None:
+        """Defence in depth behind the scenario parser: MuJoCo given a NaN pose resets its
+        state and piles the objects up at the origin, a layout no trial should be judged on."""
+        for name, pose in fixed.items():
+            try:
+                values = np.asarray(pose, dtype=float)
+            except (TypeError, ValueError):
+                values = np.full(0, np.nan)
+            if values.shape != (3,) or not np.all(np.isfinite(values)):
+                raise ScenarioError(
+                    f"object pose of {name!r} must be three finite numbers [x, y, yaw], "
+                    f"got {pose!r}"
+                )
 
     def _sample_placements(self, rng: np.random.Generator, fixed: dict) -> dict:
         """Rejection-sample non-overlapping object placements (footprints as circles)."""

@@ -142,3 +142,19 @@ def test_top_camera_overrides_reproduce_the_camera():
     camera = CameraConfig.from_dict({"xyz": [0.4, 0.0, 1.35], "lookat": [0.62, 0, 0], "fovy": 42})
     again = load_config(["scene=workstation1", *camera.overrides()]).scene.top_camera
     assert again == camera != load_config(["scene=workstation1"]).scene.top_camera
+
+
+@pytest.mark.parametrize(
+    "pose", [(np.nan, 0.0, 0.0), (0.45, np.inf, 0.0), (0.45, 0.0, -np.inf), "abc", (0.5, 0.0), None]
+)
+def test_a_non_finite_or_malformed_object_pose_is_refused_before_it_reaches_mujoco(scene_env, pose):
+    """Behind the scenario parser: MuJoCo given a NaN pose piles the objects up at the origin
+    (a trial judged a success in 12 steps); the env raises and writes nothing."""
+    from switchvla.errors import ScenarioError
+
+    scene_env.reset(0)
+    before = scene_env.data.qpos.copy()
+    name = scene_env.scene.objects[0].name
+    with pytest.raises(ScenarioError, match=rf"object pose of '{name}' must be three finite"):
+        scene_env.reset(0, object_xy_yaw={name: pose})
+    np.testing.assert_array_equal(scene_env.data.qpos, before)
