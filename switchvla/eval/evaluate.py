@@ -3,7 +3,8 @@
 Each trial's verdict and step log is written atomically to `<out>/trials/<scenario>/<k>.json`;
 a re-run skips the trials already there, so a killed evaluation resumes. A stored trial run
 with another seed (another `seed_base` or layout rule) or by another policy (each record
-holds the digest of the checkpoint's files, `policy_identity`) is an error, not a silent mix.
+holds the digest of the checkpoint's files, `policy_identity`) is an error, not a silent mix,
+and so is a file there that is not its trial's record (`stored_trial`).
 
 Layouts (the seed of trial k of the i-th of n scenarios): `distinct` gives every trial of a
 suite its own seed, seed_base + k * n + i, so a pairwise suite with one trial per pair still
@@ -15,7 +16,6 @@ the figures published before `distinct` existed). A scenario file's own `seed` s
 from __future__ import annotations
 
 import hashlib
-import json
 import multiprocessing as mp
 import re
 from collections import defaultdict
@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from switchvla.config import AppConfig, load_config
 from switchvla.eval.scenario import Scenario
+from switchvla.eval.stored_trial import read_trial
 from switchvla.io_utils import write_json
 from switchvla.parallel import exit_with_parent
 
@@ -199,14 +200,11 @@ def run_trials(
             seed = trial_seed(scenario, i, len(scenarios), k, seed_base, layouts)
             path = trial_path(out, scenario, k)
             if path.is_file():
-                try:
-                    record = json.loads(path.read_text())
-                except json.JSONDecodeError:
-                    path.unlink()  # a torn file from a kill: run the trial again
-                else:
-                    if record.get("seed") != seed:
+                record = read_trial(path, scenario.name, k)
+                if record is not None:
+                    if record["seed"] != seed:
                         raise ResumeMismatch(
-                            f"{path} was run with seed {record.get('seed')}, this evaluation "
+                            f"{path} was run with seed {record['seed']}, this evaluation "
                             f"gives that trial seed {seed} (another seed base or layouts): "
                             "use another output folder"
                         )
