@@ -28,7 +28,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from switchvla import cli
 from switchvla.config import group_choices, load_config
+from switchvla.errors import ConfigError
 from switchvla.parallel import exit_with_parent
 
 log = logging.getLogger("switchvla.collect")
@@ -120,19 +122,26 @@ def region_overrides(config, scale: float) -> list[str]:
     ]
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    """The checked command line (a `UsageError` names a bad flag); builds nothing."""
+    parser = cli.ArgumentParser(
         prog="python -m switchvla.collect",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--scene", default="workstation1", help=f"one of {group_choices('scene')}")
-    parser.add_argument("--episodes-per-task", type=int, default=50)
+    parser.add_argument("--episodes-per-task", type=cli.integer(1), default=50)
     parser.add_argument("--tasks", nargs="*", default=None, help="task names or ids (default: all)")
-    parser.add_argument("--out", type=Path, required=True, help="dataset (created or resumed)")
+    parser.add_argument(
+        "--out", type=cli.folder, required=True, help="dataset (created or resumed)"
+    )
     parser.add_argument("--seed-base", type=int, default=0)
-    parser.add_argument("--max-failures", type=int, default=20, help="per task, before giving up")
-    parser.add_argument("--workers", type=int, default=1, help="parallel simulator processes")
+    parser.add_argument(
+        "--max-failures", type=cli.integer(0), default=20, help="per task, before giving up"
+    )
+    parser.add_argument(
+        "--workers", type=cli.integer(1), default=1, help="parallel simulator processes"
+    )
     parser.add_argument(
         "--noise-sigma",
         type=float,
@@ -160,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--region-scale",
-        type=float,
+        type=cli.number(0, open_low=True),
         default=1.0,
         help="widen every object's placement region this many times (1: the scene's)",
     )
@@ -168,21 +177,23 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.scene not in group_choices("scene"):
         parser.error(f"unknown scene {args.scene!r}; valid: {group_choices('scene')}")
-    if args.episodes_per_task < 1 or args.workers < 1:
-        parser.error("--episodes-per-task and --workers must be at least 1")
     if not 0.0 <= args.prelude_fraction <= 1.0:
         parser.error(f"--prelude-fraction must be in [0, 1], got {args.prelude_fraction}")
     if not 0.0 <= args.miss_fraction <= 1.0:
         parser.error(f"--miss-fraction must be in [0, 1], got {args.miss_fraction}")
-    if args.region_scale <= 0:
-        parser.error(f"--region-scale must be positive, got {args.region_scale}")
+    return args
+
+
+@cli.entry_point
+def main(argv: list[str]) -> int:
+    args = parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     from switchvla.expert.noise import NoiseSettings
 
     try:
         noise = NoiseSettings(args.noise_sigma, args.noise_tau, args.noise_fade)
     except ValueError as error:
-        parser.error(str(error))
+        raise ConfigError(str(error)) from error
     noise = noise if noise.sigma > 0 else None
 
     from switchvla.data.lerobot_writer import DatasetWriter
@@ -193,7 +204,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.region_scale != 1.0:
         overrides += region_overrides(config, args.region_scale)
         config = load_config(overrides)
-    tasks = [find_task(config.tasks, t) for t in args.tasks] if args.tasks else list(config.tasks)
+    try:
+        tasks = [find_task(config.tasks, t) for t in args.tasks or ()] or list(config.tasks)
+    except ValueError as error:
+        raise ConfigError(f"--tasks: {error}") from error
     started = time.perf_counter()
     writer = None
     if (args.out / "meta").is_dir():

@@ -6,16 +6,21 @@ the field and the valid choices.
 
 from __future__ import annotations
 
+import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from hydra.errors import HydraException
 from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from robots.description import RobotConfig
+from switchvla.errors import ConfigError
 from switchvla.sim.scene_config import SceneConfig
 from switchvla.tasks.monitor import Criteria
 from switchvla.tasks.spec import TaskSpec, load_tasks
@@ -44,7 +49,7 @@ def _check_choices(overrides: list[str]) -> None:
             continue
         choices = group_choices(key)
         if value not in choices:
-            raise ValueError(f"unknown {key} {value!r}; valid: {choices}")
+            raise ConfigError(f"unknown {key} {value!r}; valid: {choices}")
 
 
 def compose_config(overrides: list[str] | None = None) -> dict[str, Any]:
@@ -52,9 +57,14 @@ def compose_config(overrides: list[str] | None = None) -> dict[str, Any]:
     overrides = list(overrides or [])
     _check_choices(overrides)
     GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-        cfg = compose(config_name="config", overrides=overrides)
-    return OmegaConf.to_container(cfg, resolve=True)
+    try:
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+            cfg = compose(config_name="config", overrides=overrides)
+        return OmegaConf.to_container(cfg, resolve=True)
+    except (HydraException, OmegaConfBaseException) as error:
+        # A key typo, bad override syntax or interpolation: hydra says which, over lines.
+        lines = [line.strip().rstrip(".") for line in str(error).splitlines() if line.strip()]
+        raise ConfigError("hydra overrides: " + "; ".join(lines)) from error
 
 
 def _flatten(tree: Any, prefix: str = "") -> dict[str, Any]:
@@ -109,33 +119,60 @@ class SimConfig:
 
     @staticmethod
     def from_dict(raw: dict[str, Any]) -> SimConfig:
-        try:
-            config = SimConfig(
-                control_hz=float(raw["control_hz"]),
-                physics_dt=float(raw["physics_dt"]),
-                integrator=str(raw["integrator"]),
-                image_height=int(raw["image_height"]),
-                image_width=int(raw["image_width"]),
-                cameras=tuple(raw["cameras"]),
-                render=bool(raw["render"]),
-                safety_filter=bool(raw.get("safety_filter", True)),
-                noslip_iterations=int(raw.get("noslip_iterations", 0)),
-                sleep=bool(raw.get("sleep", True)),
-                ramp_segments=int(raw.get("ramp_segments", 4)),
-            )
-        except KeyError as missing:
-            raise ValueError(f"sim config lacks field {missing}") from None
+        """Every field converted and range-checked; a bad one is a `ConfigError` naming it."""
+
+        def field(name: str, kind: Callable[[Any], Any], default: Any = None) -> Any:
+            if name not in raw and default is None:
+                raise ConfigError(f"sim config lacks field {name!r}")
+            value = raw.get(name, default)
+            if kind in (int, float) and (isinstance(value, bool) or not _numeric(value, kind)):
+                raise ConfigError(f"sim.{name} must be {_KINDS[kind]}, got {value!r}")
+            if kind is bool and not isinstance(value, bool):
+                raise ConfigError(f"sim.{name} must be true or false, got {value!r}")
+            if kind is tuple and not isinstance(value, list | tuple):
+                raise ConfigError(f"sim.{name} must be a list, got {value!r}")
+            return tuple(value) if kind is tuple else kind(value)
+
+        config = SimConfig(
+            control_hz=field("control_hz", float),
+            physics_dt=field("physics_dt", float),
+            integrator=field("integrator", str),
+            image_height=field("image_height", int),
+            image_width=field("image_width", int),
+            cameras=field("cameras", tuple),
+            render=field("render", bool),
+            safety_filter=field("safety_filter", bool, True),
+            noslip_iterations=field("noslip_iterations", int, 0),
+            sleep=field("sleep", bool, True),
+            ramp_segments=field("ramp_segments", int, 4),
+        )
         if config.integrator not in SimConfig.INTEGRATORS:
-            raise ValueError(
+            raise ConfigError(
                 f"sim.integrator {config.integrator!r} invalid; valid: {SimConfig.INTEGRATORS}"
             )
+        if not math.isfinite(config.control_hz) or config.control_hz <= 0:
+            raise ConfigError(
+                f"sim.control_hz must be a finite number > 0, got {config.control_hz}"
+            )
         if not 0 < config.physics_dt <= 0.5 / config.control_hz:
-            raise ValueError("sim.physics_dt must be positive and at most half a control period")
+            raise ConfigError("sim.physics_dt must be positive and at most half a control period")
         if config.ramp_segments < 1:
-            raise ValueError("sim.ramp_segments must be at least 1")
+            raise ConfigError("sim.ramp_segments must be at least 1")
+        if config.noslip_iterations < 0:
+            raise ConfigError("sim.noslip_iterations must be at least 0")
         if config.image_height < 16 or config.image_width < 16:
-            raise ValueError("sim.image_height and sim.image_width must be at least 16")
+            raise ConfigError("sim.image_height and sim.image_width must be at least 16")
         return config
+
+
+_KINDS = {int: "an integer", float: "a finite number"}
+
+
+def _numeric(value: Any, kind: type) -> bool:
+    """Whether `value` (a YAML scalar) is a finite `kind`; `2.0` counts as an integer."""
+    if kind is int:
+        return isinstance(value, int) or (isinstance(value, float) and value.is_integer())
+    return isinstance(value, (int, float)) and math.isfinite(value)
 
 
 @dataclass(frozen=True)
@@ -154,17 +191,51 @@ class AppConfig:
 
 
 def load_config(overrides: list[str] | None = None) -> AppConfig:
+    """The composed config, typed; a value no part accepts is a `ConfigError` naming it."""
     raw = compose_config(overrides)
-    robot = RobotConfig.from_dict(raw["robot"])
-    scene = SceneConfig.from_dict(raw["scene"])
+    for group in ("robot", "scene", "sim"):
+        if not isinstance(raw.get(group), dict):
+            raise ConfigError(f"{group} must be a config group, got {raw.get(group)!r}")
+    robot = _typed("robot", RobotConfig.from_dict, raw["robot"])
+    scene = _typed("scene", SceneConfig.from_dict, raw["scene"])
+    controller = raw.get("controller", {})
+    _typed("controller", _check_controller, controller)
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ConfigError(f"seed must be an integer, got {seed!r}")
     return AppConfig(
         robot=robot,
         scene=scene,
-        sim=SimConfig.from_dict(raw["sim"]),
-        controller=raw.get("controller", {}),
-        tasks=load_tasks(list(scene.task_entries), scene, tuple(a.name for a in robot.arms)),
-        criteria=Criteria.from_dict(raw.get("criteria")),
-        seed=int(raw.get("seed", 0)),
+        sim=_typed("sim", SimConfig.from_dict, raw["sim"]),
+        controller=controller,
+        tasks=_typed(
+            "scene.tasks",
+            lambda arms: load_tasks(list(scene.task_entries), scene, arms),
+            tuple(a.name for a in robot.arms),
+        ),
+        criteria=_typed("criteria", Criteria.from_dict, raw.get("criteria")),
+        seed=seed,
         output_dir=str(raw.get("output_dir", "outputs")),
         raw=raw,
     )
+
+
+def _check_controller(raw: dict[str, Any]) -> None:
+    """The safety filter's own checks, run here so that a bad `controller.*` override fails
+    before any simulator is built (the filter is built inside the environment)."""
+    from control.safety_filter_config import SafetyFilterConfig
+
+    SafetyFilterConfig.from_dict(raw)
+
+
+def _typed(group: str, parse: Callable[[Any], Any], raw: Any) -> Any:
+    """`parse(raw)`, with the parsers' complaints about a value or its shape (ValueError,
+    TypeError, KeyError, AttributeError) as a `ConfigError`."""
+    try:
+        return parse(raw)
+    except ConfigError:
+        raise
+    except (ValueError, TypeError, KeyError, AttributeError) as error:
+        message = str(error.args[0]) if isinstance(error, KeyError) and error.args else str(error)
+        named = message.startswith(group.split(".")[0])
+        raise ConfigError(message if named else f"{group}: {message}") from error

@@ -7,7 +7,6 @@ in-limit configurations of all arms.
 
 from __future__ import annotations
 
-import argparse
 import importlib.metadata
 import json
 import os
@@ -16,6 +15,7 @@ import traceback
 
 import numpy as np
 
+from switchvla import cli
 from switchvla.config import group_choices, load_config
 
 PACKAGES = (
@@ -78,8 +78,9 @@ def check_scene(name: str, samples: int, overrides: list[str]) -> dict:
     return report
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m switchvla.doctor", description=__doc__)
+@cli.entry_point
+def main(argv: list[str]) -> int:
+    parser = cli.ArgumentParser(prog="python -m switchvla.doctor", description=__doc__)
     parser.add_argument("--json", action="store_true", help="print JSON only")
     parser.add_argument("--fk-samples", type=int, default=200, help="random configurations")
     parser.add_argument("overrides", nargs="*", help="hydra overrides applied to every scene")

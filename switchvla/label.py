@@ -17,17 +17,17 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from switchvla.data.errors import DatasetError
+from switchvla import cli
 from switchvla.data.frames import column_array
 from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.data.lerobot_writer import DatasetWriter
-from switchvla.labeling.base import LabelingError
+from switchvla.errors import ConfigError
 from switchvla.labeling.registry import LABELERS, make_labeler
 from switchvla.labeling.report import AccuracyReport
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+    parser = cli.ArgumentParser(
         prog="python -m switchvla.label",
         description=(
             "Write contact-state labels into a LeRobot v3 dataset (contact_state; the simulator's "
@@ -42,8 +42,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--labeler", required=True, choices=LABELERS, help="how to label")
     parser.add_argument("--report", action="store_true", help="print per-task accuracy (markdown)")
     parser.add_argument("--json", action="store_true", help="print the accuracy report as JSON")
-    parser.add_argument("--window", type=int, help="mode-filter window K in frames")
-    parser.add_argument("--flip-rate", type=float, help="noisy_oracle: probability of a flip")
+    parser.add_argument("--window", type=cli.integer(1), help="mode-filter window K in frames")
+    parser.add_argument(
+        "--flip-rate", type=cli.number(0, 1), help="noisy_oracle: probability of a flip"
+    )
     parser.add_argument("--seed", type=int, help="noisy_oracle: seed of the flips")
     parser.add_argument("--config", type=Path, help="labeler settings file instead of the default")
     parser.add_argument("--dry-run", action="store_true", help="compute and report, write nothing")
@@ -87,13 +89,13 @@ def label_dataset(args: argparse.Namespace) -> AccuracyReport:
             writer.close()
 
 
-def main(argv: list[str] | None = None) -> int:
+@cli.entry_point
+def main(argv: list[str]) -> int:
     args = parse_args(argv)
     try:
         report = label_dataset(args)
-    except (DatasetError, LabelingError, ValueError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 1
+    except ValueError as error:  # a labeler's settings (DatasetError, LabelingError: UserError)
+        raise ConfigError(str(error)) from error
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
     elif args.report:

@@ -21,7 +21,9 @@ from dataclasses import asdict
 from datetime import datetime
 from pathlib import Path
 
+from switchvla import cli
 from switchvla.config import CONFIG_DIR, group_choices, load_config
+from switchvla.errors import ConfigError
 from switchvla.io_utils import write_json
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -45,7 +47,7 @@ def resolve_policy(spec: str | None, scene: str) -> str:
             if spec is None
             else f"--policy {spec}: no such checkpoint file or folder"
         )
-        raise SystemExit(f"error: {hint}")
+        raise ConfigError(hint)
     return str(path)
 
 
@@ -76,8 +78,9 @@ def _step_printer(fps: float, quiet: bool):
     return show
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    """The checked command line (a `UsageError` names a bad flag); builds nothing."""
+    parser = cli.ArgumentParser(
         prog="python -m switchvla.run",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -96,36 +99,37 @@ def main(argv: list[str] | None = None) -> int:
         help="a scenario YAML file (default: configs/scenarios/<scene>-demo.yaml)",
     )
     parser.add_argument("--seed", type=int, default=None, help="default: the scenario's, else 0")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default: new)")
+    parser.add_argument("--out", type=cli.folder, default=None, help="output folder (default: new)")
     parser.add_argument(
         "--changes-only", action="store_true", help="print a step only when the decision changes"
     )
     parser.add_argument("--no-video", action="store_true", help="skip rendering the MP4")
-    parser.add_argument("--video-scale", type=int, default=2, help="enlarge the cameras n times")
+    parser.add_argument(
+        "--video-scale", type=cli.integer(1), default=2, help="enlarge the cameras n times"
+    )
     parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. sim.image_height=224")
     args = parser.parse_args(argv)
     if args.scene not in scenes:
         parser.error(f"unknown scene {args.scene!r}; valid: {scenes}")
+    return args
 
-    from switchvla.eval.evaluate import make_policy, policy_overrides
+
+@cli.entry_point
+def main(argv: list[str]) -> int:
+    """0 when the demo succeeds, 1 when it fails, 2 for a bad argument, config or file."""
+    args = parse_args(argv)
+
+    from switchvla.eval.evaluate import make_policy, policy_overrides, read_scenario
     from switchvla.eval.overlay import annotate
     from switchvla.eval.runner import run_trial
-    from switchvla.eval.scenario import load_scenario_file
-    from switchvla.policies.checkpoint import CheckpointError
     from switchvla.sim.env import WorkstationEnv
     from switchvla.sim.video import VideoRecorder
 
     policy_spec = resolve_policy(args.policy, args.scene)
-    try:
-        brought = policy_overrides(policy_spec, args.overrides, args.scene)
-    except CheckpointError as error:
-        raise SystemExit(f"error: {error}") from None
+    brought = policy_overrides(policy_spec, args.overrides, args.scene)
     config = load_config([f"scene={args.scene}", *brought, *args.overrides])
     scenario_file = args.scenario or demo_scenario_path(args.scene)
-    try:
-        scenario = load_scenario_file(scenario_file, config.tasks)
-    except (FileNotFoundError, ValueError) as error:
-        raise SystemExit(f"error: {error}") from None
+    scenario = read_scenario(scenario_file, config)
     seed = args.seed if args.seed is not None else int(scenario.seed or 0)
     out = args.out or Path(config.output_dir) / f"run-{args.scene}-{datetime.now():%Y%m%d-%H%M%S}"
     out.mkdir(parents=True, exist_ok=True)
@@ -197,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"wrote {out / 'summary.json'}" + (f" and {video_path}" if video_path else ""))
     print(out)
-    return 0
+    return cli.EXIT_OK if result.success else cli.EXIT_FAILED
 
 
 if __name__ == "__main__":

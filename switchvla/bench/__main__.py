@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib
 import sys
 
+from switchvla import cli
+
 SUITES = {
     "sim": "physics, rendering and the 15 Hz loop's real-time factor",
     "control": "safety filter, chunk check, minimum-jerk path and IK timings per QP solver",
@@ -13,8 +15,8 @@ SUITES = {
 }
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+@cli.entry_point
+def main(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print("usage: python -m switchvla.bench SUITE [--json] [suite options]\n\nsuites:")
         for name, text in SUITES.items():
@@ -23,8 +25,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0 if argv else 2
     suite, rest = argv[0], argv[1:]
     if suite not in SUITES:
-        print(f"unknown suite {suite!r}; valid: {list(SUITES)}", file=sys.stderr)
-        return 2
+        raise cli.UsageError(f"unknown suite {suite!r}; valid: {list(SUITES)}")
     module = importlib.import_module(f"switchvla.bench.{suite}")
     return int(module.main(rest) or 0)
 

@@ -11,7 +11,6 @@ costs the same."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import time
@@ -19,6 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from switchvla import cli
 from switchvla.bench.timing import summary, time_calls
 
 #: Joint 1 of the left (right) arm turned by -(+) this: hands 3.8 cm apart, rows active.
@@ -136,7 +136,8 @@ def _solver_accuracy(problems: list[tuple], solver: str, default: str) -> dict:
     }
 
 
-def main(argv: list[str] | None = None) -> int:
+@cli.entry_point
+def main(argv: list[str]) -> int:
     import qpsolvers
 
     from control.ik import ArmIK
@@ -146,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     from robots.pinocchio_model import RobotKinematics
     from switchvla.config import load_config
 
-    parser = argparse.ArgumentParser(prog="python -m switchvla.bench control", description=__doc__)
+    parser = cli.ArgumentParser(prog="python -m switchvla.bench control", description=__doc__)
     parser.add_argument("--scene", default="workstation1")
     parser.add_argument("--steps", type=int, default=600, help="filter steps timed per solver")
     parser.add_argument("--chunks", type=int, default=40, help="check_chunk calls (100 steps)")

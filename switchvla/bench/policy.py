@@ -13,12 +13,12 @@ thread competing with another process makes small matmuls up to 100x slower).
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 import torch
 
+from switchvla import cli
 from switchvla.bench.timing import print_result, summary, time_calls
 
 INSTRUCTION = "pick up lemon place on plate"
@@ -138,8 +138,9 @@ def shipped_replan_every(checkpoint: str | None) -> int:
     return int(policy.inference.replan_every)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m switchvla.bench policy", description=__doc__)
+@cli.entry_point
+def main(argv: list[str]) -> int:
+    parser = cli.ArgumentParser(prog="python -m switchvla.bench policy", description=__doc__)
     parser.add_argument("--scene", default="workstation1")
     parser.add_argument("--steps", type=int, default=60, help="policy steps timed per setting")
     parser.add_argument(

@@ -11,11 +11,12 @@ a contact force (an arm pressing on an object) can pass the limit slightly. Fing
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 
 import numpy as np
+
+from switchvla import cli
 
 CHUNK_KINDS = (
     "random",  # anywhere in, and 30% beyond, the joint range
@@ -74,11 +75,12 @@ def _chunk(kind: str, robot, current: np.ndarray, length: int, rng) -> np.ndarra
         return current + weights * (goal - current)
 
 
-def main(argv: list[str] | None = None) -> int:
+@cli.entry_point
+def main(argv: list[str]) -> int:
     from switchvla.config import load_config
     from switchvla.sim.env import WorkstationEnv
 
-    parser = argparse.ArgumentParser(prog="python -m switchvla.bench safety", description=__doc__)
+    parser = cli.ArgumentParser(prog="python -m switchvla.bench safety", description=__doc__)
     parser.add_argument("--scene", default="workstation1")
     parser.add_argument("--chunks", type=int, default=210, help="chunks executed (>= 200)")
     parser.add_argument("--chunk-length", type=int, default=15, help="steps per chunk (15 Hz)")

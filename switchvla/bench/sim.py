@@ -3,11 +3,10 @@ of the 15 Hz loop (physics plus all configured cameras)."""
 
 from __future__ import annotations
 
-import argparse
-
 import mujoco
 import numpy as np
 
+from switchvla import cli
 from switchvla.bench.timing import print_result, summary, time_calls
 
 
@@ -24,10 +23,11 @@ def _sway(env, step: int) -> np.ndarray:
     return target
 
 
-def main(argv: list[str] | None = None) -> int:
+@cli.entry_point
+def main(argv: list[str]) -> int:
     from switchvla.sim.env import WorkstationEnv
 
-    parser = argparse.ArgumentParser(prog="python -m switchvla.bench sim", description=__doc__)
+    parser = cli.ArgumentParser(prog="python -m switchvla.bench sim", description=__doc__)
     parser.add_argument("--scene", default="workstation1")
     parser.add_argument("--steps", type=int, default=150, help="control steps timed (15 Hz)")
     parser.add_argument("--json", action="store_true", help="print JSON only")

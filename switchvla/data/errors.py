@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from switchvla.errors import UserError
 
-class DatasetError(RuntimeError):
+
+class DatasetError(UserError, RuntimeError):
     """A dataset file is missing, truncated, corrupt or inconsistent with the rest of the dataset.
 
     The message starts with the file's path: a corrupt file deep in a collection run should be

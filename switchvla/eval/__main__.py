@@ -14,11 +14,14 @@ import json
 import sys
 from pathlib import Path
 
+from switchvla import cli
 from switchvla.config import group_choices
+from switchvla.errors import ConfigError
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    """The checked command line (a `UsageError` names a bad flag); builds nothing."""
+    parser = cli.ArgumentParser(
         prog="python -m switchvla.eval",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -28,10 +31,12 @@ def main(argv: list[str] | None = None) -> int:
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--suite", default="pairwise", help="single, pairwise or long")
     source.add_argument("--scenario", type=Path, help="a scenario YAML file")
-    parser.add_argument("--trials", type=int, default=12, help="trials per scenario")
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--videos", type=int, default=1, help="MP4s of this many trials each")
+    parser.add_argument("--trials", type=cli.integer(1), default=12, help="trials per scenario")
+    parser.add_argument("--out", type=cli.folder, required=True)
+    parser.add_argument("--workers", type=cli.integer(1), default=1)
+    parser.add_argument(
+        "--videos", type=cli.integer(0), default=1, help="MP4s of this many trials each"
+    )
     parser.add_argument("--seed-base", type=int, default=1000)
     parser.add_argument(
         "--layouts",
@@ -54,10 +59,16 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown scene {args.scene!r}; valid: {group_choices('scene')}")
     if args.policy != "scripted" and not Path(args.policy).exists():
         parser.error(f"--policy {args.policy!r}: no such checkpoint (or use 'scripted')")
+    return args
+
+
+@cli.entry_point
+def main(argv: list[str]) -> int:
+    """0 when every trial succeeded, 1 when any failed, 2 for a bad argument, config or file."""
+    args = parse_args(argv)
 
     from switchvla.eval import report
     from switchvla.eval.evaluate import (
-        ResumeMismatch,
         check_cases,
         evaluation_setup,
         run_trials,
@@ -65,20 +76,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     from switchvla.eval.overlay import annotate
     from switchvla.io_utils import write_json
-    from switchvla.policies.checkpoint import CheckpointError
     from switchvla.sim.video import VideoRecorder
 
     render = args.videos > 0 or args.policy != "scripted"
-    try:
-        overrides, config, scenarios = evaluation_setup(
-            args.scene, args.policy, args.overrides, render, args.suite, args.scenario
-        )
-    except (CheckpointError, ValueError, FileNotFoundError) as error:
-        parser.error(str(error))
+    overrides, config, scenarios = evaluation_setup(
+        args.scene, args.policy, args.overrides, render, args.suite, args.scenario
+    )
     try:
         check_cases(scenarios, args.cases)
     except ValueError as error:
-        parser.error(f"--cases: {error}")
+        raise ConfigError(f"--cases: {error}") from error
     args.out.mkdir(parents=True, exist_ok=True)
 
     def save_video(record: dict, frames) -> None:
@@ -97,22 +104,19 @@ def main(argv: list[str] | None = None) -> int:
         name = record["scenario"].replace(">", "").replace(":", "_")
         video.save(args.out / "videos" / f"{name}-{record['trial']:03d}.mp4")
 
-    try:
-        records = run_trials(
-            overrides,
-            args.policy,
-            scenarios,
-            args.trials,
-            args.out,
-            args.workers,
-            seed_base=args.seed_base,
-            on_frames=save_video,
-            video_trials=args.videos,
-            layouts=args.layouts,
-            cases=args.cases,
-        )
-    except ResumeMismatch as error:
-        parser.error(str(error))
+    records = run_trials(
+        overrides,
+        args.policy,
+        scenarios,
+        args.trials,
+        args.out,
+        args.workers,
+        seed_base=args.seed_base,
+        on_frames=save_video,
+        video_trials=args.videos,
+        layouts=args.layouts,
+        cases=args.cases,
+    )
     summary = summarize(records)
     label = "scripted" if args.policy == "scripted" else Path(args.policy).name
     outputs = {}
@@ -157,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
             + (", ".join(f"{kind} {n}" for kind, n in corrected.items()) or "none")
         )
         print(f"logs, tables, chart and videos in {args.out}")
-    return 0
+    failed = any(not record["success"] for record in records)
+    return cli.EXIT_FAILED if failed else cli.EXIT_OK
 
 
 if __name__ == "__main__":

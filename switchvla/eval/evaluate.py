@@ -28,6 +28,7 @@ import numpy as np
 from tqdm import tqdm
 
 from switchvla.config import AppConfig, load_config
+from switchvla.errors import ScenarioError, UserError
 from switchvla.eval.scenario import Scenario
 from switchvla.io_utils import write_json
 from switchvla.parallel import exit_with_parent
@@ -38,7 +39,7 @@ _WORKER: dict = {}
 LAYOUTS = ("distinct", "shared")
 
 
-class ResumeMismatch(ValueError):
+class ResumeMismatch(UserError, ValueError):
     """The output folder holds trials of another evaluation."""
 
 
@@ -102,18 +103,44 @@ def evaluation_setup(
 ) -> tuple[list[str], AppConfig, list[Scenario]]:
     """The overrides, config and scenarios of a run of `policy` on `scene`: the checkpoint's
     camera views, then the user's overrides; a scenario file, else the built-in `suite`.
-    Raises `CheckpointError`, `ValueError` or `FileNotFoundError` with a message for the user."""
-    from switchvla.eval.scenario import builtin_suite, load_scenario_file
+    Raises a `UserError` (checkpoint, config, scenario) with a message for the user."""
+    from switchvla.eval.scenario import builtin_suite
 
     brought = policy_overrides(policy, overrides, scene)
     flag = "true" if render else "false"
     composed = [f"scene={scene}", f"sim.render={flag}", *brought, *overrides]
     config = load_config(composed)
     if scenario_file is not None:
-        scenarios = [load_scenario_file(scenario_file, config.tasks)]
+        scenarios = [read_scenario(scenario_file, config)]
     else:
-        scenarios = builtin_suite(suite, scene, config.tasks)
+        try:
+            scenarios = builtin_suite(suite, scene, config.tasks)
+        except ValueError as error:
+            raise ScenarioError(f"--suite {suite}: {error}") from error
     return composed, config, scenarios
+
+
+def read_scenario(path: Path, config: AppConfig) -> Scenario:
+    """A scenario file of `config`'s scene, every error (missing file, bad field, an object
+    the scene lacks) a `ScenarioError`, so that it is refused before any simulator starts."""
+    from switchvla.eval.scenario import load_scenario_file
+
+    if not Path(path).is_file():
+        raise ScenarioError(f"--scenario {path}: no such file")
+    try:
+        scenario = load_scenario_file(path, config.tasks)
+    except ScenarioError:
+        raise
+    except (ValueError, TypeError, KeyError, OSError) as error:
+        message = str(error)
+        raise ScenarioError(message if str(path) in message else f"{path}: {message}") from error
+    known = [obj.name for obj in config.scene.objects]
+    unknown = sorted(set(scenario.object_poses) - set(known))
+    if unknown:
+        raise ScenarioError(
+            f"{path}: object_poses names {unknown}, not in the scene; valid: {known}"
+        )
+    return scenario
 
 
 def _slug(name: str) -> str:

@@ -13,11 +13,12 @@ place to change when a row is measured again. Only the paper's figures are typed
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+
+from switchvla import cli
 
 START = "<!-- results-table:start -->"
 END = "<!-- results-table:end -->"
@@ -237,8 +238,9 @@ def embed(text: str, block: str, source: str = "README") -> str:
     return text[:begin] + "\n" + block.strip("\n") + "\n" + text[end:]
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+@cli.entry_point
+def main(argv: list[str]) -> int:
+    parser = cli.ArgumentParser(
         prog="python -m switchvla.eval.table",
         description="Print the results-at-a-glance tables made from results/*.json eval "
         f"summaries; --write FILE rewrites the block between {START} and {END}.",

@@ -12,11 +12,13 @@ import json
 import sys
 from pathlib import Path
 
+from switchvla import cli
 from switchvla.config import group_choices, load_config
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+@cli.entry_point
+def main(argv: list[str]) -> int:
+    parser = cli.ArgumentParser(
         prog="python -m switchvla.expert",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,

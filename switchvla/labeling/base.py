@@ -7,11 +7,12 @@ from typing import Any, Protocol
 import numpy as np
 
 from switchvla.data.episode import EpisodeRecord
+from switchvla.errors import UserError
 
 DEFAULT_ARMS = ("left", "right")
 
 
-class LabelingError(RuntimeError):
+class LabelingError(UserError, RuntimeError):
     """Labels could not be produced (no usable answer, unreachable endpoint, bad episode)."""
 
 

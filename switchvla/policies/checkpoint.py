@@ -20,6 +20,7 @@ from typing import Any
 import torch
 
 from robots.description import CameraMount
+from switchvla.errors import UserError
 from switchvla.io_utils import atomic_path
 from switchvla.policies.common.normalization import NormStats
 from switchvla.policies.switchvla.configuration_switchvla import SwitchVLAConfig
@@ -34,7 +35,7 @@ CHECKPOINT_DIR = "checkpoints"
 REQUIRED = ("format", "version", "model_config", "weights", "stats", "tasks", "home_poses")
 
 
-class CheckpointError(ValueError):
+class CheckpointError(UserError, ValueError):
     """A checkpoint that cannot be used; the message starts with the file's path."""
 
     def __init__(self, path: str | Path, message: str) -> None:

@@ -9,8 +9,11 @@ from robots.description import RobotConfig
 from robots.mujoco_model import attach_robot
 from robots.transforms import matrix_to_quat_wxyz
 from switchvla.config import SimConfig
+from switchvla.sim.mujoco_log import route_warnings
 from switchvla.sim.rendering import configure_fast_visuals
 from switchvla.sim.scene_config import ObjectConfig, SceneConfig
+
+route_warnings()  # no MUJOCO_LOG.TXT in the working directory
 
 #: MuJoCo collision/visual group of scene geoms (robot geoms use robots.mujoco_model's group).
 SCENE_GEOM_GROUP = 0

@@ -35,8 +35,9 @@ import torch
 from tqdm import tqdm
 
 from robots.transforms import quaternion_yaw, wrap_angle
-from switchvla.data.errors import DatasetError
+from switchvla import cli
 from switchvla.data.union import DatasetUnion
+from switchvla.errors import ConfigError
 from switchvla.io_utils import write_json
 from switchvla.policies.common.normalization import NormStats
 from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
@@ -410,8 +411,9 @@ def estimated_poses(
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+@cli.entry_point
+def main(argv: list[str]) -> int:
+    parser = cli.ArgumentParser(
         prog="python -m switchvla.training.estimator",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -460,7 +462,7 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="decoded-frame cache (default OUT/cache; a training run's cache/ serves)",
     )
-    fit.add_argument("--threads", type=int, default=2, help="torch threads")
+    fit.add_argument("--threads", type=cli.integer(1), default=2, help="torch threads")
     fit.add_argument("--json", action="store_true", help="print the final report as JSON")
     rate = commands.add_parser(
         "score", help="an estimator's held-out report on datasets (near-hand rows included)"
@@ -468,7 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     rate.add_argument("estimator", type=Path, help="pose_estimator.pt")
     rate.add_argument("--dataset", nargs="+", required=True, help="the datasets it trained on")
     rate.add_argument("--cache-dir", type=Path, required=True, help="decoded-frame cache")
-    rate.add_argument("--threads", type=int, default=2, help="torch threads")
+    rate.add_argument("--threads", type=cli.integer(1), default=2, help="torch threads")
     join = commands.add_parser("attach", help="a state policy + an estimator -> a camera policy")
     join.add_argument("estimator", type=Path, help="pose_estimator.pt of `train`")
     join.add_argument("policy", type=Path, help="a state-observation checkpoint (file or folder)")
@@ -501,8 +503,8 @@ def main(argv: list[str] | None = None) -> int:
             hand_relative=args.hand_relative,
         )
         final = train(list(args.dataset), args.out, settings, args.cache_dir)
-    except (ValueError, DatasetError, FileNotFoundError) as error:
-        raise SystemExit(f"error: {error}") from None
+    except (ValueError, FileNotFoundError) as error:  # DatasetError is a UserError already
+        raise ConfigError(str(error)) from error
     if args.json:
         print(json.dumps(final.report, indent=2))
     else:

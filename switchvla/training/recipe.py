@@ -27,6 +27,8 @@ from pathlib import Path
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from switchvla import cli
+from switchvla.errors import UserError
 from switchvla.io_utils import write_json
 
 RECIPE_DIR = Path(__file__).resolve().parents[2] / "configs" / "recipe"
@@ -38,7 +40,7 @@ OPTIONAL = ("description", "scene", "params", "dry_run")
 STAGE_FIELDS = ("name", "module", "args", "about")
 
 
-class RecipeError(ValueError):
+class RecipeError(UserError, ValueError):
     """A recipe that cannot be read or a stage that failed; the message names which."""
 
 
@@ -192,16 +194,15 @@ def run_recipe(recipe: Recipe, env: dict[str, str] | None = None) -> Path:
     return recipe.dest
 
 
-def main(argv: list[str]) -> int:
-    """`recipe=NAME [recipe.FIELD=VALUE ...]` -> run it; errors are one line, exit 2."""
+def command(argv: list[str]) -> int:
+    """`recipe=NAME [recipe.FIELD=VALUE ...]` -> run it; a `RecipeError` names what failed."""
     names = [arg.partition("=")[2] for arg in argv if arg.startswith("recipe=")]
     overrides = [arg for arg in argv if not arg.startswith("recipe=")]
     if len(names) != 1:
-        print(f"error: give one recipe=NAME; valid: {', '.join(available())}", file=sys.stderr)
-        return 2
-    try:
-        run_recipe(load_recipe(names[0], overrides))
-    except RecipeError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+        raise RecipeError(f"give one recipe=NAME; valid: {', '.join(available())}")
+    run_recipe(load_recipe(names[0], overrides))
     return 0
+
+
+#: The command line's `main`: errors are one line, exit 2 (`switchvla.cli`).
+main = cli.entry_point(command)

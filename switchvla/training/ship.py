@@ -26,6 +26,8 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
+from switchvla import cli
+from switchvla.errors import ConfigError
 from switchvla.io_utils import atomic_path
 from switchvla.policies.checkpoint import (
     CHECKPOINT_DIR,
@@ -37,7 +39,6 @@ from switchvla.policies.checkpoint import (
 from switchvla.training.estimator_card import STATE_OBSERVATION
 
 RUN_FILES = ("config.yaml", "metrics.csv", "metrics.png")
-
 
 
 def last_metrics(path: Path) -> dict[str, float]:
@@ -434,8 +435,9 @@ def ship(run: Path, dest: Path) -> Path:
     return dest
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+@cli.entry_point
+def main(argv: list[str]) -> int:
+    parser = cli.ArgumentParser(
         prog="python -m switchvla.training.ship",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -446,7 +448,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         dest = ship(args.run, args.dest)
     except (FileNotFoundError, ValueError) as error:
-        raise SystemExit(f"error: {error}") from None
+        raise ConfigError(str(error)) from error
     print(f"wrote {dest} ({', '.join(sorted(p.name for p in dest.iterdir()))})")
     return 0
 

@@ -42,9 +42,11 @@ from tqdm import tqdm
 from control.safety_filter_config import SafetyFilterConfig
 from control.trajectory import PathLimits
 from robots.description import RobotConfig
+from switchvla import cli
 from switchvla.config import compose_config, override_key
 from switchvla.data.errors import DatasetError
 from switchvla.data.union import DatasetUnion
+from switchvla.errors import ConfigError
 from switchvla.io_utils import atomic_path
 from switchvla.policies.checkpoint import (
     CHECKPOINT_DIR,
@@ -255,7 +257,7 @@ def write_resolved_config(run_dir: Path, raw: dict[str, Any], resuming: bool) ->
             if _without_inference(old.get(k)) != _without_inference(raw.get(k))
         ]
         if resuming and changed:
-            raise SystemExit(
+            raise ConfigError(
                 f"{run_dir} holds a run with other {changed} than this command; "
                 "pass another train.run_dir= (or delete the folder) to start a new run"
             )
@@ -290,12 +292,12 @@ def initialise_from(
     try:
         source = read_checkpoint(path)
     except CheckpointError as error:
-        raise SystemExit(f"error: train.init_from: {error}") from None
+        raise ConfigError(f"train.init_from: {error}") from None
     if source.model_config.to_dict() != config.to_dict():
         theirs, ours = source.model_config.to_dict(), config.to_dict()
         differ = sorted(k for k in set(theirs) | set(ours) if theirs.get(k) != ours.get(k))
-        raise SystemExit(
-            f"error: train.init_from={path}: its model config differs from this run's in "
+        raise ConfigError(
+            f"train.init_from={path}: its model config differs from this run's in "
             f"{differ}; pass the policy/model overrides it was trained with"
         )
     for key, stats in data.stats.items():
@@ -314,20 +316,23 @@ def initialise_from(
 
 
 # --- the job ---------------------------------------------------------------------------------
-def main(argv: list[str] | None = None) -> int:
+@cli.entry_point
+def main(argv: list[str]) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
-    argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("-h", "--help"):
         print(__doc__)
         return 0
     if any(arg.startswith("recipe=") for arg in argv):
         from switchvla.training import recipe
 
-        return recipe.main(argv)
+        return recipe.command(argv)
     raw = compose_config(prepare_overrides(argv))
     if not raw.get("dataset"):
-        raise SystemExit("dataset=DIR is required (a LeRobot-layout dataset folder)")
-    settings = TrainSettings.from_dict(raw["train"])
+        raise ConfigError("dataset=DIR is required (a LeRobot-layout dataset folder)")
+    try:
+        settings = TrainSettings.from_dict(raw["train"])
+    except (ValueError, TypeError) as error:
+        raise ConfigError(str(error)) from error
     process = start_process(settings)
     try:
         train(raw, settings, process)
@@ -348,20 +353,18 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
         union = DatasetUnion.open(raw["dataset"])
         object_names = list(union.spec.object_names)
     except (ValueError, DatasetError) as error:
-        raise SystemExit(f"error: {error}") from None
+        raise ConfigError(f"{error}") from None
     estimator = policy_raw.get("pose_estimator")
     if estimator is not None and policy_raw.get("observation") != "state":
-        raise SystemExit(
-            f"error: policy.pose_estimator={estimator} needs policy.observation=state "
+        raise ConfigError(
+            f"policy.pose_estimator={estimator} needs policy.observation=state "
             f"(got {policy_raw.get('observation')!r})"
         )
     if estimator is not None and not Path(estimator).is_file():
-        raise SystemExit(f"error: policy.pose_estimator={estimator}: no such file")
+        raise ConfigError(f"policy.pose_estimator={estimator}: no such file")
     scene = str(raw["scene"]["name"])
     if scene not in union.scenes:
-        raise SystemExit(
-            f"error: scene={scene} but dataset {raw['dataset']} holds scenes {union.scenes}"
-        )
+        raise ConfigError(f"scene={scene} but dataset {raw['dataset']} holds scenes {union.scenes}")
     grippers = RobotConfig.from_dict(raw["robot"]).gripper_indices
     config = model_config_from(policy_raw, object_names, grippers)
     limits = path_limits(raw)

@@ -107,14 +107,13 @@ def test_a_demonstration_after_the_plate_was_pushed_starts_there_and_succeeds():
     [
         ("--prelude-fraction", "1.5", "--prelude-fraction must be in [0, 1]"),
         ("--miss-fraction", "2", "--miss-fraction must be in [0, 1]"),
-        ("--region-scale", "0", "--region-scale must be positive"),
+        ("--region-scale", "0", "argument --region-scale: 0 is out of range; valid: finite"),
     ],
 )
 def test_collect_refuses_bad_start_state_settings(tmp_path, capsys, flag, value, message):
     from switchvla.collect import main
 
-    with pytest.raises(SystemExit):
-        main(["--out", str(tmp_path / "d"), flag, value])
+    assert main(["--out", str(tmp_path / "d"), flag, value]) == 2
     assert message in capsys.readouterr().err
 
 

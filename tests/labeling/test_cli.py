@@ -116,5 +116,6 @@ def test_errors_and_help_from_the_command_line(tmp_path, dataset):
     assert wrong.returncode == 2
     assert "invalid choice: 'human'" in wrong.stderr and "noisy_oracle" in wrong.stderr
     missing = run("--dataset", str(tmp_path / "nothing"), "--labeler", "sim")
-    assert missing.returncode == 1 and "not a dataset" in missing.stderr
+    assert missing.returncode == 2 and "not a dataset" in missing.stderr
+    assert missing.stderr.startswith("error: ") and len(missing.stderr.splitlines()) == 1
     assert not (tmp_path / "nothing").exists()  # a mistyped path creates nothing

@@ -4,6 +4,7 @@ and the pair acts on the estimates alone (the simulator's poses never reach the 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -132,7 +133,7 @@ def test_the_diagnostic_takes_the_named_pose_parts_from_the_simulator(
         load_policy(dest, bad, device="cpu")
 
 
-def test_a_state_policy_trains_on_the_estimated_poses(dataset_dir, estimator, tmp_path):
+def test_a_state_policy_trains_on_the_estimated_poses(dataset_dir, estimator, tmp_path, capsys):
     from switchvla.data.union import DatasetUnion
     from switchvla.policies.checkpoint import read_checkpoint
     from switchvla.training.estimator import estimated_poses
@@ -147,21 +148,27 @@ def test_a_state_policy_trains_on_the_estimated_poses(dataset_dir, estimator, tm
     fitted = poses.reshape(len(poses), -1)
     assert np.allclose(stats.mean, fitted.mean(0), atol=0.05)  # of the estimates (train split)
     assert not np.allclose(stats.mean, union.arrays.object_poses.mean(0), atol=1e-4)
-    with pytest.raises(SystemExit, match=r"needs policy\.observation=state"):
-        train_policy(command(dataset_dir, tmp_path / "rgb", 2, extra[1]))
-    with pytest.raises(SystemExit, match="no such file"):
-        train_policy(command(dataset_dir, tmp_path / "x", 2, extra[0], "policy.pose_estimator=/x"))
+    capsys.readouterr()
+    assert train_policy(command(dataset_dir, tmp_path / "rgb", 2, extra[1])) == 2
+    assert "needs policy.observation=state" in capsys.readouterr().err
+    assert (
+        train_policy(
+            command(dataset_dir, tmp_path / "x", 2, *extra[:1], "policy.pose_estimator=/x")
+        )
+        == 2
+    )
+    assert "no such file" in capsys.readouterr().err
     assert not (tmp_path / "rgb").exists() and not (tmp_path / "x").exists()
 
 
-def test_attaching_to_a_camera_policy_is_refused(dataset_dir, estimator, tmp_path):
+def test_attaching_to_a_camera_policy_is_refused(dataset_dir, estimator, tmp_path, capsys):
     train_policy(command(dataset_dir, tmp_path / "rgb", 2))
     with pytest.raises(ValueError, match="observation 'rgb'"):
         attach(estimator / ESTIMATOR_FILE, tmp_path / "rgb", tmp_path / "camera")
-    with pytest.raises(SystemExit, match=r"^error: .*observation 'rgb'"):
-        main(
-            ["attach", str(estimator / ESTIMATOR_FILE), str(tmp_path / "rgb"), str(tmp_path / "c")]
-        )
+    capsys.readouterr()
+    argv = ["attach", str(estimator / ESTIMATOR_FILE), str(tmp_path / "rgb"), str(tmp_path / "c")]
+    assert main(argv) == 2
+    assert re.match(r"^error: .*observation 'rgb'", capsys.readouterr().err)
 
 
 def test_an_estimator_trained_at_another_size_reads_its_frames_at_that_size(dataset_dir, tmp_path):
@@ -229,8 +236,7 @@ def test_bad_arguments_are_refused(tmp_path, capsys):
         ("--image-size", "0", "--steps, --batch-size, --eval-every and --image-size must be >= 1"),
         ("--quaternion-weight", "-1", "--quaternion-weight -1.0: must be >= 0"),
     ):
-        with pytest.raises(SystemExit) as refused:
-            main(["train", "--dataset", "d", "--out", str(tmp_path), flag, value])
-        assert refused.value.code == 2 and message in capsys.readouterr().err
-    with pytest.raises(SystemExit, match=r"^error: "):
-        main(["train", "--dataset", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
+        assert main(["train", "--dataset", "d", "--out", str(tmp_path), flag, value]) == 2
+        assert message in capsys.readouterr().err
+    assert main(["train", "--dataset", str(tmp_path / "none"), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.startswith("error: ")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import itertools
 import os
+import re
 import shlex
 import subprocess
 import sys
@@ -110,7 +111,7 @@ def test_bad_schedule_names_the_field_and_the_valid_values():
         settings(lr_schedule="cosine", lr_min=1.0)
 
 
-def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path):
+def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path, capsys):
     resumed, straight = tmp_path / "resumed", tmp_path / "straight"
     main(command(dataset_dir, resumed, 4))
     for name in (
@@ -138,11 +139,12 @@ def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path):
         "eval_behavior_acc",
         "eval_contact_acc_switch_flipped",
     } <= set(rows[0])
-    with pytest.raises(SystemExit, match=r"other \['policy'\]"):
-        main(command(dataset_dir, resumed, 8, "policy=vla_base_contact"))
+    capsys.readouterr()
+    assert main(command(dataset_dir, resumed, 8, "policy=vla_base_contact")) == 2
+    assert "other ['policy']" in capsys.readouterr().err
 
 
-def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path):
+def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path, capsys):
     from switchvla.training.ship import model_card
 
     first, longer = tmp_path / "first", tmp_path / "longer"
@@ -166,14 +168,16 @@ def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path):
     assert len(commands) == 2
     assert f"train.run_dir={first}" in commands[0] and "train.init_from" not in commands[0]
     assert f"train.init_from={first}" in commands[1] and "train.lr=0.0" in commands[1]
-    with pytest.raises(SystemExit, match=r"init_from.*use_behavior"):
-        main(
-            command(
-                dataset_dir, tmp_path / "other", 2, "policy=vla_base", f"train.init_from={first}"
-            )
-        )
-    with pytest.raises(SystemExit, match=r"init_from.*no such checkpoint"):
-        main(command(dataset_dir, tmp_path / "none", 2, f"train.init_from={tmp_path / 'x'}"))
+    capsys.readouterr()
+    other = command(
+        dataset_dir, tmp_path / "other", 2, "policy=vla_base", f"train.init_from={first}"
+    )
+    assert main(other) == 2
+    assert re.search(r"init_from.*use_behavior", capsys.readouterr().err)
+    assert (
+        main(command(dataset_dir, tmp_path / "none", 2, f"train.init_from={tmp_path / 'x'}")) == 2
+    )
+    assert re.search(r"init_from.*no such checkpoint", capsys.readouterr().err)
 
 
 def test_object_position_loss_trains_and_is_evaluated(dataset_dir, tmp_path):
@@ -331,11 +335,11 @@ def test_one_policy_trains_on_both_workstations(dataset_dir, tmp_path):
     assert "--scene workstation2 --policy checkpoints/both" in card
 
 
-def test_a_scene_the_data_does_not_hold_is_refused(dataset_dir, tmp_path):
+def test_a_scene_the_data_does_not_hold_is_refused(dataset_dir, tmp_path, capsys):
     argv = command(dataset_dir, tmp_path / "run", 2)
     argv[0] = "scene=workstation2"
-    with pytest.raises(SystemExit, match=r"scene=workstation2 but dataset .* holds scenes"):
-        main(argv)
+    assert main(argv) == 2
+    assert re.search(r"scene=workstation2 but dataset .* holds scenes", capsys.readouterr().err)
     assert not (tmp_path / "run").exists()
 
 
