@@ -36,8 +36,23 @@ Guarantees, in order of priority:
    acceleration limit allows; if braking alone would break a collision row, the acceleration
    limit is relaxed for that step (reported in `relaxed`) rather than the distance.
 
-A proposal that is non-finite, wrongly shaped, or not a number never passes: the filter holds,
-braking from the last step's velocity within the acceleration limit, and says why.
+A proposal that is non-finite, wrongly shaped, or not a real number (bool, complex, object and
+string arrays are refused, not cast) never passes: the filter holds, braking from the last
+step's velocity within the acceleration limit, and says why.
+
+The `current_command` is trusted only when it is a state the robot can be in; otherwise the step
+is a fault (`FilterReport.fault`): the filter holds exactly as for a bad proposal, braking
+within the limits from its own last safe target, so a wrong state (a sensor fault, a caller
+bug) can never move the target farther than one step's velocity limit. A state is possible
+when it is a finite real 16-vector, within the URDF range by `range_slack` (soft joint limits,
+encoder noise), and each arm joint is within `resync_tolerance` + m_robot + m_target of the last
+safe target: the filter accepted the robot at most `resync_tolerance` behind the target before,
+and since then the robot moved at most m_robot (its URDF velocity limit over one period) and the
+target at most m_target (the listed velocity limit's step). A robot commanded by this filter
+alone therefore never trips it; after anything else moves the robot (a reset, a hand guiding
+it), call `reset`. Only a possible state farther than `resync_tolerance` from the last target
+re-anchors the filter there (at rest); fingers are checked for range only (a gripper holding an
+object stays open whatever its target).
 """
 
 from __future__ import annotations
@@ -74,6 +89,8 @@ class FilterReport:
     clipping to the bounds was already optimal, a QP solver's name when one ran, or "hold" when
     the filter braked without a solve. `relaxed` names limits given up for this step (only
     "acceleration", to keep a distance); `reason` says why whenever the step was not nominal.
+    `fault` is True when `current_command` was not a state the robot can be in (see the module
+    docstring): the step held at the last safe target, and `reason` names the joint.
     """
 
     held: bool
@@ -82,6 +99,7 @@ class FilterReport:
     collision_rows: int
     refinements: int
     relaxed: tuple[str, ...]
+    fault: bool = False
     # Worked out on first access only (most callers never look): see the properties below.
     _active_names: Callable[[], tuple[str, ...]] = field(default=tuple, repr=False, compare=False)
     _measures: Callable[[], tuple[float, float, float, str | None]] = field(
@@ -126,7 +144,8 @@ class FilterReport:
 
     def __repr__(self) -> str:
         return (
-            f"FilterReport(held={self.held}, reason={self.reason!r}, solver={self.solver!r}, "
+            f"FilterReport(held={self.held}, fault={self.fault}, reason={self.reason!r}, "
+            f"solver={self.solver!r}, "
             f"collision_rows={self.collision_rows}, refinements={self.refinements}, "
             f"relaxed={self.relaxed}, correction={self.correction:.4g}, "
             f"max_correction={self.max_correction:.4g}, min_distance={self.min_distance:.4g}, "
@@ -177,6 +196,11 @@ class SafetyFilter:
         self.acceleration_limit = self.limits.get("acceleration")
         self.gripper_limit = self.limits.get("gripper")
         self._max_step = getattr(self.velocity_limit, "max_step", np.full(n, np.inf))
+        # A possible current_command (module docstring): in range, and arm joints within reach.
+        self._state_lower = self.lower - config.range_slack
+        self._state_upper = self.upper + config.range_slack
+        robot_step = robot.command_velocity_limit * config.dt
+        self._reach = config.resync_tolerance + robot_step + self._max_step
         self._braking = getattr(self.acceleration_limit, "braking_step", np.zeros_like)
         # Bounds are stacked yielding limits first (the position range), then in list order.
         bound_limits = [lim for lim in self.limits.values() if isinstance(lim, BoundsLimit)]
@@ -229,35 +253,66 @@ class SafetyFilter:
 
     def _checked_current(
         self, current: object, reasons: list[str]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Where this step starts (`base`: the last safe target) and where the robot is.
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Where this step starts (`base`: the last safe target), where the robot is, and
+        whether `current` was a fault (a state the robot cannot be in: see the module docstring).
 
         The filter steps from its own last target, so measured joints (which lag the target and,
         for a gripper holding an object, stay open) can be passed as `current_command`; they are
         where the robot is, so the collision rows are linearised there (see `filter`). When the
-        arm joints of `current` are more than `resync_tolerance` from the last target (after an
-        external move, or a first call without reset) the filter restarts from `current`, at
-        rest.
+        arm joints of `current` are more than `resync_tolerance` from the last target (a first
+        call without reset, or a robot held back) but still within reach, the filter restarts
+        from `current`, at rest. On a fault both are the last safe target.
         """
         problem = _vector_problem(current, self.n)
         last = self._last_target
+        gap = None
+        if problem is None:
+            current = np.array(current, dtype=float)
+            problem = self._outside_range(current)
+            if problem is None and last is not None:
+                gap = np.abs(current[self._arm_part] - last[self._arm_part])
+                problem = self._out_of_reach(gap)
         if problem is not None:
             if last is None:
                 raise ValueError(f"current_command {problem} and no safe target yet: call reset()")
-            reasons.append(f"current_command {problem}; stepping from the last safe target")
-            return last, last
-        current = np.array(current, dtype=float)
-        if last is None:
+            reasons.append(f"fault: current_command {problem}; holding at the last safe target")
+            return last, last, True
+        if gap is None:
             self._last_base = current
-            return current, current
-        gap = float(np.abs(current[self._arm_part] - last[self._arm_part]).max())
-        if gap <= self.config.resync_tolerance:
-            return last, current
+            return current, current, False
+        largest = float(gap.max())
+        if largest <= self.config.resync_tolerance:
+            return last, current, False
         reasons.append(
-            f"current_command is {gap:.3f} rad from the last safe target: restarting from it"
+            f"current_command is {largest:.3f} rad from the last safe target: restarting from it"
         )
         self._last_base = current
-        return current, current
+        return current, current, False
+
+    def _outside_range(self, current: np.ndarray) -> str | None:
+        """Why `current` lies past the URDF range by more than `range_slack`, or None."""
+        outside = (current < self._state_lower) | (current > self._state_upper)
+        if not outside.any():
+            return None
+        j = int(np.flatnonzero(outside)[0])
+        return (
+            f"puts {self.robot.command_names[j]} at {current[j]:.4g}, outside its range "
+            f"[{self.lower[j]:.4g}, {self.upper[j]:.4g}]"
+        )
+
+    def _out_of_reach(self, gap: np.ndarray) -> str | None:
+        """Why arm joints `gap` from the last target are more than the robot could lag, or None."""
+        reach = self._reach[self._arm_part]
+        beyond = gap > reach
+        if not beyond.any():
+            return None
+        j = int(np.argmax(np.where(beyond, gap - reach, -np.inf)))
+        name = np.asarray(self.robot.command_names)[self._arm_part][j]
+        return (
+            f"puts {name} {gap[j]:.3f} rad from the last safe target, farther than the robot "
+            f"can be from it ({reach[j]:.3f} rad)"
+        )
 
     def _previous_step(self, base: np.ndarray) -> np.ndarray:
         """The last executed step (base - previous base), within the velocity bound."""
@@ -274,17 +329,15 @@ class SafetyFilter:
     ) -> tuple[np.ndarray, FilterReport]:
         """The safe next target closest to `proposal`, and a report of what was changed."""
         reasons: list[str] = []
-        base, actual = self._checked_current(current_command, reasons)
+        base, actual, fault = self._checked_current(current_command, reasons)
         offset = base - actual  # the robot's lag behind its target (zero if given the target)
         previous = self._previous_step(base)
         braking = self._braking(previous)
         problem = _vector_problem(proposal, self.n)
-        held = problem is not None
-        if held:
+        if problem is not None:
             reasons.append(f"proposal {problem}; holding (braking)")
-            step_p = braking
-        else:
-            step_p = np.asarray(proposal, dtype=float) - base
+        held = problem is not None or fault
+        step_p = braking if held else np.asarray(proposal, dtype=float) - base
 
         lower, upper = self._limit_stack(base, previous)
         bounds = _combine(lower, upper, relax_acceleration=False, layout=self._layout)
@@ -339,6 +392,7 @@ class SafetyFilter:
             refinements,
             relaxed,
             reasons,
+            fault,
         )
         return target, report
 
@@ -501,6 +555,7 @@ class SafetyFilter:
         refinements,
         relaxed,
         reasons,
+        fault=False,
     ) -> FilterReport:
         names, pair_names = self._names, self.proximity.names
         distance = None if distances is None else distances.distance
@@ -536,6 +591,7 @@ class SafetyFilter:
             collision_rows=collision_rows,
             refinements=refinements,
             relaxed=relaxed,
+            fault=fault,
             _active_names=active,
             _measures=measures,
         )
@@ -732,16 +788,25 @@ def _reachable_rows(rows: Constraint, bounds: Bounds) -> Constraint:
     return Constraint(rows.G[keep], rows.h[keep], tuple(np.array(rows.names, dtype=object)[keep]))
 
 
-def _is_numeric(value: object) -> bool:
+#: numpy dtype kinds of real numbers: bool, complex, object and strings are refused, not cast.
+_REAL_KINDS = "iuf"
+
+
+def _dtype_problem(value: object) -> str | None:
+    """Why `value` is not an array of real numbers, or None if it is."""
     try:
-        array = np.asarray(value)
+        dtype = np.asarray(value).dtype
     except Exception:
-        return False
-    return array.dtype.kind in "biuf"
+        return "is not numeric"
+    return None if dtype.kind in _REAL_KINDS else f"is not numeric (dtype {dtype})"
+
+
+def _is_numeric(value: object) -> bool:
+    return _dtype_problem(value) is None
 
 
 def _vector_problem(value: object, n: int) -> str | None:
-    """Why `value` is not a finite float vector of length n, or None if it is."""
+    """Why `value` is not a finite real vector of length n, or None if it is."""
     if (
         type(value) is np.ndarray
         and value.dtype == np.float64
@@ -749,8 +814,9 @@ def _vector_problem(value: object, n: int) -> str | None:
         and np.isfinite(value).all()
     ):
         return None  # the usual case, decided in two cheap checks
-    if not _is_numeric(value):
-        return "is not numeric"
+    problem = _dtype_problem(value)
+    if problem is not None:
+        return problem
     array = np.asarray(value, dtype=float)
     if array.shape != (n,):
         return f"has shape {array.shape}, expected ({n},)"

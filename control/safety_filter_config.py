@@ -86,6 +86,11 @@ class SafetyFilterConfig:
     #: The filter steps from its own last safe target; when the `current_command` it is given
     #: (e.g. measured joints) is farther than this (rad, arm joints) from it, it restarts there.
     resync_tolerance: float = 0.25
+    #: How far (rad; m for the fingers) a `current_command` may lie past the URDF range and
+    #: still be a state the robot can be in: MuJoCo's joint limits are soft and encoders are
+    #: noisy (`switchvla.bench safety` measures up to 0.008 rad and 0.006 m under hostile
+    #: targets). Farther out it is a fault: the filter holds (see `control.safety_filter`).
+    range_slack: float = 0.02
     #: Cost weights of the arm joints and of the grippers in the closest-target QP.
     arm_weight: float = 1.0
     gripper_weight: float = 1.0
@@ -162,6 +167,7 @@ class SafetyFilterConfig:
         for name in ("velocity_factor", "acceleration_factor", "collision_gain"):
             _check_number(name, getattr(self, name), "in (0, 1]", lambda v: 0 < v <= 1)
         _check_number("position_margin", self.position_margin, ">= 0", lambda v: v >= 0)
+        _check_number("range_slack", self.range_slack, ">= 0", lambda v: v >= 0)
         _check_number("speed_lookahead", self.speed_lookahead, ">= 0", lambda v: v >= 0)
         if not isinstance(self.max_refinements, int) or self.max_refinements < 0:
             raise ValueError(

@@ -31,6 +31,9 @@ max_refinements: 2
 distance_tolerance: 0.001
 # Measured joints farther than this (rad) from the last safe target: restart from them.
 resync_tolerance: 0.25
+# Measured joints past the URDF range by more than this (rad; m for fingers) are a fault: the
+# filter holds at its last safe target and says so (report.fault).
+range_slack: 0.02
 arm_weight: 1.0
 gripper_weight: 1.0
 # Per-solver options over the built-in accurate ones (osqp: eps 1e-6 + polishing).

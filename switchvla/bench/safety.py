@@ -1,8 +1,9 @@
 """Adversarial safety run: random and hostile chunks of targets, every one through the safety
 filter, executed in MuJoCo. Counts what must never happen: executed targets outside the joint
 range, measured arm joints past it by more than the filter's position margin, non-finite
-executed targets, robot-robot and robot-table (and robot-fixture) contacts. Exit status 1 if
-any of them happened.
+executed targets, robot-robot and robot-table (and robot-fixture) contacts, and filter faults
+(the simulator's measured joints taken for a state the robot cannot be in: in this closed loop
+a false alarm or a bug). Exit status 1 if any of them happened.
 
 Measured excursions within the margin are reported, not counted: the filter keeps every target
 `position_margin` inside the range, and MuJoCo's joint limits are soft, so a servo yielding to
@@ -107,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         "robot_fixture_contacts": 0,
         "non_finite_executed": 0,
         "held_steps": 0,
+        "filter_faults": 0,
         "acceleration_relaxed_steps": 0,
     }
     contact_examples: list[tuple[str, str, str]] = []
@@ -144,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
                     contact_examples.append(contact)
             if report is not None:
                 counts["held_steps"] += bool(report.held)
+                counts["filter_faults"] += bool(report.fault)
                 counts["acceleration_relaxed_steps"] += "acceleration" in report.relaxed
     elapsed = time.perf_counter() - begin
     env.close()
@@ -172,6 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         or collisions
         or result["non_finite_executed"]
         or counts["robot_fixture_contacts"]
+        or counts["filter_faults"]
     )
     if args.json:
         print(json.dumps(result, indent=2))
@@ -180,6 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         for key in ("joint_limit_violations", "collisions", "non_finite_executed"):
             print(f"  {key:<24} {result[key]}")
         print(f"  {'robot_fixture_contacts':<24} {counts['robot_fixture_contacts']}")
+        print(f"  {'filter_faults':<24} {counts['filter_faults']}")
         print(f"  {'min_distance_m':<24} {min_distance:.4f}")
         print(
             f"  held {counts['held_steps']} steps, acceleration relaxed in "
