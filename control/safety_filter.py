@@ -57,6 +57,7 @@ object stays open whatever its target).
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -101,7 +102,11 @@ class FilterReport:
     relaxed: tuple[str, ...]
     fault: bool = False
     # Worked out on first access only (most callers never look): see the properties below.
-    _active_names: Callable[[], tuple[str, ...]] = field(default=tuple, repr=False, compare=False)
+    # `_active_names` gets the report itself: a closure over it would make every report a
+    # reference cycle, garbage only the cyclic collector frees (see `SafetyFilter.filter`).
+    _active_names: Callable[[FilterReport], tuple[str, ...]] = field(
+        default=lambda report: (), repr=False, compare=False
+    )
     _measures: Callable[[], tuple[float, float, float, str | None]] = field(
         default=lambda: (float("nan"), float("nan"), float("inf"), None),
         repr=False,
@@ -111,7 +116,7 @@ class FilterReport:
     @cached_property
     def active(self) -> tuple[str, ...]:
         """Names of the bounds and rows binding at the safe target ("velocity:left/..." etc.)."""
-        return self._active_names()
+        return self._active_names(self)
 
     @cached_property
     def _measured(self) -> tuple[float, float, float, str | None]:
@@ -327,7 +332,25 @@ class SafetyFilter:
     def filter(
         self, current_command: np.ndarray, proposal: np.ndarray
     ) -> tuple[np.ndarray, FilterReport]:
-        """The safe next target closest to `proposal`, and a report of what was changed."""
+        """The safe next target closest to `proposal`, and a report of what was changed.
+
+        Python's cyclic garbage collector is paused for the step: a full collection runs inside
+        whichever call allocates past its threshold and costs time in proportion to the whole
+        heap (38 ms measured in `bench control`'s process, more in one holding a policy), which
+        made the filter's worst case. A collection that falls due runs at the caller's next
+        allocation instead; the step itself leaves no cyclic garbage.
+        """
+        if not gc.isenabled():
+            return self._step(current_command, proposal)
+        gc.disable()
+        try:
+            return self._step(current_command, proposal)
+        finally:
+            gc.enable()
+
+    def _step(
+        self, current_command: np.ndarray, proposal: np.ndarray
+    ) -> tuple[np.ndarray, FilterReport]:
         reasons: list[str] = []
         base, actual, fault = self._checked_current(current_command, reasons)
         offset = base - actual  # the robot's lag behind its target (zero if given the target)
@@ -571,9 +594,7 @@ class SafetyFilter:
                 return correction, max_correction, float(distance[pair]), pair_names[pair]
             return correction, max_correction, float("inf"), None
 
-        report: FilterReport
-
-        def active() -> tuple[str, ...]:
+        def active(report: FilterReport) -> tuple[str, ...]:
             if not (held or report.correction > TOLERANCE):
                 return ()
             tol = 1e-9
@@ -584,7 +605,7 @@ class SafetyFilter:
                 found.extend(np.array(rows.names, dtype=object)[rows.G @ step - rows.h > -tol])
             return tuple(found)
 
-        report = FilterReport(
+        return FilterReport(
             held=held,
             reason="; ".join(reasons) if reasons else None,
             solver=solver,
@@ -595,7 +616,6 @@ class SafetyFilter:
             _active_names=active,
             _measures=measures,
         )
-        return report
 
     # --- look-ahead ----------------------------------------------------------------------------
     def check_chunk(self, current_command: np.ndarray, chunk: np.ndarray) -> ChunkReport:

@@ -7,19 +7,32 @@ with every third target aimed into the other arm (`filter_step_ms_*`, the headli
 "push", every target aimed into the other arm, so the QP runs at nearly every step. Each
 solver is also timed on the very QPs the default solver met, and compared with its answers.
 `current_command` is the previous target here; the simulator passes measured joints, which
-costs the same."""
+costs the same.
+
+Latency (`filter_latency`, and the flat `filter_step_ms_*` / `filter_step_competing_ms_*`
+keys): the "near" scenario with the default solver, timed first as the machine is (its load
+average is reported: "idle" is only idle on an idle machine) and then with a CPU-bound process
+the bench starts itself, pinned to the last CPU (`--compete-cpu`). Besides median, p99 and max
+of the wall time per step it reports the thread's CPU time per step and the fraction of steps
+the thread was preempted in: wall minus CPU time is time the filter was not running."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import resource
 import time
 from dataclasses import replace
 
 import numpy as np
 
+from switchvla.bench.contention import competing_process, default_cpu
 from switchvla.bench.timing import summary, time_calls
+
+#: The latency targets: p99 (ms) of a filter step idle and with a competing process.
+LATENCY_TARGETS_MS = {"idle": 2.0, "competing": 5.0}
 
 #: Joint 1 of the left (right) arm turned by -(+) this: hands 3.8 cm apart, rows active.
 NEAR_TURN = 0.4
@@ -80,6 +93,61 @@ def _filter_run(filt, robot, proposals: list[np.ndarray]) -> dict:
         "steps_with_rows": float(np.mean(np.asarray(rows) > 0)),
         "qp_fraction": solved / len(samples),
         "held_fraction": held / len(samples),
+    }
+
+
+def _involuntary_switches() -> int:
+    """Times this thread was preempted so far (0 where the count is not available)."""
+    who = getattr(resource, "RUSAGE_THREAD", None)
+    return 0 if who is None else resource.getrusage(who).ru_nivcsw
+
+
+def _latency(filt, robot, proposals: list[np.ndarray]) -> dict:
+    """Wall and thread CPU time (ms) of each filter step over `proposals` after 10 warm-up
+    steps: median, p99 and max, and the fraction of steps the thread was preempted in."""
+    start = _near_command(robot)
+    filt.reset(start)
+    current = start
+    wall, cpu, preempted = [], [], 0
+    for i, proposal in enumerate(proposals):
+        switches = _involuntary_switches()
+        begin, begin_cpu = time.perf_counter(), time.thread_time()
+        current, _ = filt.filter(current, proposal)
+        end, end_cpu = time.perf_counter(), time.thread_time()
+        if i >= 10:
+            wall.append((end - begin) * 1e3)
+            cpu.append((end_cpu - begin_cpu) * 1e3)
+            preempted += _involuntary_switches() > switches
+    wall_ms, cpu_ms = np.asarray(wall), np.asarray(cpu)
+    return {
+        "median_ms": float(np.median(wall_ms)),
+        "p99_ms": float(np.percentile(wall_ms, 99)),
+        "max_ms": float(wall_ms.max()),
+        "cpu_median_ms": float(np.median(cpu_ms)),
+        "cpu_p99_ms": float(np.percentile(cpu_ms, 99)),
+        "cpu_max_ms": float(cpu_ms.max()),
+        "preempted_fraction": preempted / wall_ms.size,
+        "n": int(wall_ms.size),
+    }
+
+
+def filter_latency(filt, robot, steps: int, compete_cpu: int | None) -> dict:
+    """`_latency` idle, then with a competing CPU-bound process pinned to `compete_cpu`."""
+    affinity = getattr(os, "sched_getaffinity", None)
+    proposals = _proposals(robot, _near_command(robot), steps + 10, 0, SCENARIOS["near"])
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    idle = _latency(filt, robot, proposals)
+    with competing_process(compete_cpu) as competitor:
+        competing = _latency(filt, robot, proposals)
+    return {
+        "idle": {**idle, "load_average_1min": load},
+        "competing": {**competing, "competitor_cpu": competitor["cpu"]},
+        "targets_p99_ms": LATENCY_TARGETS_MS,
+        "within_targets": {
+            "idle": idle["p99_ms"] <= LATENCY_TARGETS_MS["idle"],
+            "competing": competing["p99_ms"] <= LATENCY_TARGETS_MS["competing"],
+        },
+        "cpus": len(affinity(0)) if affinity else os.cpu_count(),
     }
 
 
@@ -151,6 +219,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=600, help="filter steps timed per solver")
     parser.add_argument("--chunks", type=int, default=40, help="check_chunk calls (100 steps)")
     parser.add_argument("--ik", type=int, default=20, help="IK solves timed")
+    parser.add_argument(
+        "--latency-steps", type=int, default=2000, help="filter steps timed idle and competing"
+    )
+    parser.add_argument(
+        "--compete-cpu",
+        type=int,
+        default=default_cpu(),
+        help="CPU the competing process is pinned to (default: the last one; -1: not pinned)",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON only")
     parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. controller.solver=osqp")
     args = parser.parse_args(argv)
@@ -170,6 +247,10 @@ def main(argv: list[str] | None = None) -> int:
         problems += _recorded_problems(SafetyFilter(kinematics, controller), robot, proposals)
     for name in solvers:
         solvers[name]["qp"] = _solver_accuracy(problems, name, controller.solver)
+    compete_cpu = None if args.compete_cpu is None or args.compete_cpu < 0 else args.compete_cpu
+    latency = filter_latency(
+        SafetyFilter(kinematics, controller), robot, args.latency_steps, compete_cpu
+    )
 
     filt = SafetyFilter(kinematics, controller)
     limits = PathLimits.from_configs(robot, controller)
@@ -219,8 +300,13 @@ def main(argv: list[str] | None = None) -> int:
     result = {
         "scene": args.scene,
         "default_solver": controller.solver,
-        "filter_step_ms_median": default["near"]["median_ms"],
-        "filter_step_ms_p99": default["near"]["p99_ms"],
+        "filter_step_ms_median": latency["idle"]["median_ms"],
+        "filter_step_ms_p99": latency["idle"]["p99_ms"],
+        "filter_step_ms_max": latency["idle"]["max_ms"],
+        "filter_step_competing_ms_median": latency["competing"]["median_ms"],
+        "filter_step_competing_ms_p99": latency["competing"]["p99_ms"],
+        "filter_step_competing_ms_max": latency["competing"]["max_ms"],
+        "filter_latency": latency,
         "filter_step_push_ms_median": default["push"]["median_ms"],
         "filter_step_push_ms_p99": default["push"]["p99_ms"],
         "solvers": solvers,
@@ -250,6 +336,14 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"  {name:<8} QP alone: median {qp['qp_ms_median']:.3f} ms, max |x - default| "
             f"{qp['qp_max_difference_to_default']:.1e} over {qp['qps_compared']} QPs"
+        )
+    for condition in ("idle", "competing"):
+        run = latency[condition]
+        print(
+            f"filter step, {condition:<9}: median {run['median_ms']:.3f} ms  p99 "
+            f"{run['p99_ms']:.3f} ms  max {run['max_ms']:.3f} ms  (CPU p99 "
+            f"{run['cpu_p99_ms']:.3f} ms, preempted in {100 * run['preempted_fraction']:.1f}% "
+            f"of steps; target p99 <= {LATENCY_TARGETS_MS[condition]:g} ms)"
         )
     print(f"check_chunk (100 steps): median {result['check_chunk_100_ms_median']:.2f} ms")
     print(f"minimum-jerk path:       median {result['min_jerk_path_ms_median']:.3f} ms")

@@ -1,0 +1,24 @@
+"""`bench control --json` reports the filter step's latency idle and with a competing process
+it starts itself (timings are the bench's to judge, never a test's)."""
+
+from __future__ import annotations
+
+import json
+
+from switchvla.bench import control
+
+
+def test_the_control_bench_reports_idle_and_competing_latency(capsys):
+    argv = ["--json", "--steps", "12", "--chunks", "1", "--ik", "1", "--latency-steps", "20"]
+    assert control.main(argv) == 0
+    result = json.loads(capsys.readouterr().out)
+    for condition in ("", "competing_"):
+        for figure in ("median", "p99", "max"):
+            assert result[f"filter_step_{condition}ms_{figure}"] > 0
+    latency = result["filter_latency"]
+    for condition in ("idle", "competing"):
+        run = latency[condition]
+        assert run["n"] == 20 and run["median_ms"] <= run["p99_ms"] <= run["max_ms"]
+        assert 0 <= run["preempted_fraction"] <= 1 and run["cpu_p99_ms"] > 0
+    assert latency["targets_p99_ms"] == {"idle": 2.0, "competing": 5.0}
+    assert set(latency["within_targets"]) == {"idle", "competing"}
