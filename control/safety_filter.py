@@ -48,11 +48,11 @@ when it is a finite real 16-vector, within the URDF range by `range_slack` (soft
 encoder noise), and each arm joint is within `resync_tolerance` + m_robot + m_target of the last
 safe target: the filter accepted the robot at most `resync_tolerance` behind the target before,
 and since then the robot moved at most m_robot (its URDF velocity limit over one period) and the
-target at most m_target (the listed velocity limit's step). A robot commanded by this filter
-alone therefore never trips it; after anything else moves the robot (a reset, a hand guiding
-it), call `reset`. Only a possible state farther than `resync_tolerance` from the last target
-re-anchors the filter there (at rest); fingers are checked for range only (a gripper holding an
-object stays open whatever its target).
+target at most m_target (the listed velocity limit's step; unbounded if none is listed). A robot
+commanded by this filter alone therefore never trips it; after anything else moves the robot (a
+reset, a hand guiding it), call `reset`. Only a possible state farther than `resync_tolerance`
+from the last target re-anchors the filter there (at rest); fingers are checked for range only
+(a gripper holding an object stays open whatever its target).
 """
 
 from __future__ import annotations
@@ -150,8 +150,8 @@ class FilterReport:
     def __repr__(self) -> str:
         return (
             f"FilterReport(held={self.held}, fault={self.fault}, reason={self.reason!r}, "
-            f"solver={self.solver!r}, "
-            f"collision_rows={self.collision_rows}, refinements={self.refinements}, "
+            f"solver={self.solver!r}, collision_rows={self.collision_rows}, "
+            f"refinements={self.refinements}, "
             f"relaxed={self.relaxed}, correction={self.correction:.4g}, "
             f"max_correction={self.max_correction:.4g}, min_distance={self.min_distance:.4g}, "
             f"min_distance_pair={self.min_distance_pair!r}, active={self.active})"
@@ -336,8 +336,8 @@ class SafetyFilter:
 
         Python's cyclic garbage collector is paused for the step: a full collection runs inside
         whichever call allocates past its threshold and costs time in proportion to the whole
-        heap (38 ms measured in `bench control`'s process, more in one holding a policy), which
-        made the filter's worst case. A collection that falls due runs at the caller's next
+        heap (74 ms measured with 370k live objects, as in a loop holding a policy), which made
+        the filter's worst case. A collection that falls due runs at the caller's next
         allocation instead; the step itself leaves no cyclic garbage.
         """
         if not gc.isenabled():

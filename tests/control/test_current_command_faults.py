@@ -93,6 +93,19 @@ def test_a_boolean_current_command_is_a_fault_not_one_radian(safety_at_home, rob
     np.testing.assert_array_equal(target, robot.home_command)
 
 
+def test_a_non_finite_current_command_is_a_fault_that_holds(safety_at_home, robot):
+    """Before, the filter followed the proposal from its last target; a sensor gone NaN is no
+    reason to keep moving."""
+    told = robot.home_command.copy()
+    told[4] = np.nan
+    proposal = robot.home_command.copy()
+    proposal[2] += 0.01
+    target, report = safety_at_home.filter(told, proposal)
+    assert report.fault and report.held
+    assert "fault: current_command has non-finite values at [4]" in report.reason
+    np.testing.assert_array_equal(target, robot.home_command)
+
+
 def test_a_boolean_reset_command_is_refused(kinematics):
     with pytest.raises(ValueError, match=r"reset: command is not numeric \(dtype bool\)"):
         SafetyFilter(kinematics).reset(np.ones(16, dtype=bool))
