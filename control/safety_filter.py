@@ -19,15 +19,21 @@ exact check after the step (2. below).
 
 Two "current" configurations: the step dq is counted from the filter's own last safe target
 (velocity and acceleration limits are limits on the commanded motion), while the collision rows
-are linearised where the robot is (the `current_command` it is given, e.g. measured joints):
-the robot travels from there to the new target, and a linear model taken at its start holds
-along that whole segment to first order. Given the target itself, both coincide.
+are linearised where the robot is (the `current_command` it is given, e.g. measured joints).
+Given the target itself, both coincide. A servo tracking a moving target lags it by about
+its velocity times a per-joint time constant, so where the robot is after the next period lies
+between two ends: caught up, at the new target (it stops), or still lagging by the same offset,
+at where it is plus dq (it keeps its speed). Each row holds at both ends, hence along the whole
+segment between them: a lag whose catching up would carry a pair apart is no credit for the
+target to approach it (measured in `bench safety`: the robot sliding along the table at full
+speed ran up to 1 cm below targets kept at d_min).
 
 Guarantees, in order of priority:
 1. Nothing non-finite, wrongly shaped or outside the URDF joint range is ever returned.
 2. Collision distances: after solving, any pair the step could have brought below its d_min
    (by a certified bound on how far the step moves each body, `Proximity.approach_bound`) is
-   checked exactly at the new target; if one undercuts d_min by more than `distance_tolerance`
+   checked exactly at both ends the rows model, the new target and the robot moved by the step
+   (where it is plus dq); if one undercuts d_min by more than `distance_tolerance`
    (the linear model's second-order error), its row is added or tightened and the QP solved
    again (`max_refinements` times), then the step is shortened, down to zero. A pair already
    closer than d_min may not get any closer (by more than that tolerance).
@@ -368,8 +374,11 @@ class SafetyFilter:
             # Rows for pairs within the speed-dependent detection distance of the last step
             # that the clipped proposal could bring close enough to bind; the exact check after
             # solving covers the rest (the solution may move elsewhere).
-            planned = np.minimum(np.maximum(step_p, bounds.lower), bounds.upper) + offset
-            row_limit = self.collision_limit.row_limit(previous, planned)
+            # The move from where the robot is to either end of the rows (the target, or the
+            # robot keeping its lag) is within |planned| + |offset| joint by joint.
+            planned = np.minimum(np.maximum(step_p, bounds.lower), bounds.upper)
+            moves = np.abs(planned) + np.abs(offset)
+            row_limit = self.collision_limit.row_limit(previous, moves)
             rows, distances = self.collision_limit.constraint(actual, within=row_limit)
             rows = _shifted(rows, offset)
         else:
@@ -545,23 +554,28 @@ class SafetyFilter:
         before: np.ndarray,
         floor: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray] | None:
-        """Pairs whose exact distance at base + step falls below `floor`, or None if none can.
+        """Pairs whose exact distance falls below `floor` at either end the rows model (the
+        target base + step, or the robot keeping its lag: actual + step), with their largest
+        shortfall, or None if none can.
 
         `before` are the distances at `actual` (exact, or certified lower bounds); the motion
-        bound of the move from there to the target decides which pairs need an exact look, and
+        bound of the move from there to each end decides which pairs need an exact look, and
         only those get one (a coal call each).
         """
-        command = base + step
-        at_risk = before - self.proximity.approach_matrix @ np.abs(command - actual) < floor
-        if not at_risk.any():
-            return None
-        risky = np.flatnonzero(at_risk)
-        after = self.proximity.exact_distances(command, risky)
-        below = after < floor[risky]
+        shortfall = np.zeros(self.proximity.n_pairs)
+        ends = (base + step, actual + step) if (base != actual).any() else (base + step,)
+        for command in ends:
+            at_risk = before - self.proximity.approach_matrix @ np.abs(command - actual) < floor
+            if not at_risk.any():
+                continue
+            risky = np.flatnonzero(at_risk)
+            after = self.proximity.exact_distances(command, risky)
+            np.maximum.at(shortfall, risky, floor[risky] - after)
+        below = shortfall > 0.0
         if not below.any():
             return None
-        bad = risky[below]
-        return bad, floor[bad] - after[below]
+        bad = np.flatnonzero(below)
+        return bad, shortfall[bad]
 
     def _report(
         self,
@@ -788,11 +802,18 @@ def _combine(
 
 
 def _shifted(rows: Constraint, offset: np.ndarray) -> Constraint:
-    """Rows G (dq + offset) <= h written on dq: rows taken where the robot is (`actual`), the
-    step counted from the last target (`base` = actual + offset)."""
+    """Rows taken where the robot is (`actual`) written on the step dq from the last target
+    (`base` = actual + offset), holding at both ends of the robot's next move (module
+    docstring): G (dq + offset) <= h (it reaches the target) and G dq <= h (it keeps its lag),
+    i.e. G dq <= h - max(G offset, 0).
+
+    The lag is credited only where catching up brings a pair closer; a lag that would carry it
+    apart (the robot deeper than its target, as when it trails a target sliding along a
+    surface) leaves the row as if the robot stayed that far behind.
+    """
     if rows.rows == 0 or not offset.any():
         return rows
-    return Constraint(rows.G, rows.h - rows.G @ offset, rows.names)
+    return Constraint(rows.G, rows.h - np.maximum(rows.G @ offset, 0.0), rows.names)
 
 
 def _reachable_rows(rows: Constraint, bounds: Bounds) -> Constraint:

@@ -256,3 +256,32 @@ def test_fast_approaches_get_rows_before_the_detection_distance(kinematics, robo
         arms_apart = kinematics.distances(current)[cross].min() > 0.1
         early.append(report.collision_rows > 0 and arms_apart)
     assert any(early)  # rows while the arms were still beyond the 0.10 m detection distance
+
+
+def test_a_robot_trailing_its_target_along_the_table_stays_clear(kinematics, robot):
+    """A servo lags each joint by a share of its step (the shoulder and elbow most, as heavy
+    joints do), so a target sliding over the table leaves the robot off the segment from where
+    it is to the target, deeper wherever a lagging joint is the one lifting the hand. The rows
+    hold for the robot keeping its lag as well as for it catching up, so the robot itself stays
+    at the table's minimum distance (crediting the lag with catching up, it came within 0.8 mm)."""
+    lag = np.full(robot.command_dim, 0.1)
+    lag[[1, 3]] = 0.4
+    lag[list(robot.gripper_indices)] = 0.0
+    start = robot.home_command.copy()
+    start[1] = 0.55  # the left fingers 2 cm above the table
+    goal = start.copy()
+    goal[:7] = [0.79, -0.81, -2.66, -3.02, 1.82, 3.42, 0.62]
+    filt = SafetyFilter(kinematics)
+    filt.reset(start)
+    environment = np.array([pair.kind == "environment" for pair in kinematics.pairs])
+    d_min = filt.config.min_distance["environment"]
+    target = measured = start.copy()
+    closest = np.inf
+    for _ in range(40):
+        new_target, report = filt.filter(measured, goal)
+        assert not report.fault
+        measured = new_target - lag * (new_target - target)
+        target = new_target
+        closest = min(closest, kinematics.distances(measured)[environment].min())
+    assert closest < d_min + 0.002  # it did slide along the table
+    assert closest >= d_min - filt.config.distance_tolerance
