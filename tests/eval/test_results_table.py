@@ -27,6 +27,12 @@ def test_the_readme_block_is_what_the_command_prints():
     )
 
 
+def test_the_readme_stays_a_users_page_of_at_most_300_lines():
+    """Experiment history goes to docs/experiments/, not into the README."""
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= 300, f"README.md has {len(lines)} lines; move detail to docs/"
+
+
 def test_every_file_the_spec_names_is_in_results():
     for spec in table.TABLES.values():
         for row in spec.rows:
