@@ -3,6 +3,7 @@ dataset's recording spec), and the phases of a recorded episode go pre-contact -
 post-contact."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -12,7 +13,6 @@ import pytest
 
 from switchvla.collect import main as collect_main
 from switchvla.config import load_config
-from switchvla.data.errors import SpecMismatchError
 from switchvla.data.lerobot_reader import DatasetReader
 
 
@@ -56,6 +56,15 @@ def one_lemon(tmp_path_factory):
 def resume(out, *extra, episodes="2", overrides=()):
     """Collect into `out` in this process: a refusal comes before any simulator starts."""
     return collect_main([*LEMON, episodes, "--out", str(out), *extra, *SMALL, *overrides])
+
+
+def refused(capsys, code: int, pattern: str) -> None:
+    """The resume exited 2 with one `error:` line (a SpecMismatchError) matching `pattern`."""
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and len(err.splitlines()) == 1, err
+    assert re.search(pattern, err), err
+    assert "the dataset was recorded with another spec" in err
 
 
 def test_collect_two_episodes_then_resume_without_duplicates(tmp_path):
@@ -183,12 +192,11 @@ def test_a_demonstration_after_a_missed_grasp_starts_closed_on_nothing_beside_th
     ids=["wrist-camera-mount", "noise", "prelude", "render-size", "control-rate"],
 )  # fmt: skip
 def test_resuming_with_another_recording_spec_is_refused_naming_each_field(
-    one_lemon, extra, overrides, named
+    one_lemon, extra, overrides, named, capsys
 ):
     """Another mount, noise, start state, render size or rate would append episodes that
     `meta/` does not describe: refused, both values named, nothing appended, lock released."""
-    with pytest.raises(SpecMismatchError, match=named):
-        resume(one_lemon, *extra, overrides=overrides)
+    refused(capsys, resume(one_lemon, *extra, overrides=overrides), named)
     reader = DatasetReader(one_lemon)
     assert reader.num_episodes == 1
     assert reader.spec.recording["robot.wrist_camera.rpy"] == [3.14159265, 0.0, -1.5707963]
@@ -197,7 +205,7 @@ def test_resuming_with_another_recording_spec_is_refused_naming_each_field(
 
 
 def test_a_dataset_from_before_the_recording_was_stored_resumes_on_what_it_records(
-    one_lemon, tmp_path
+    one_lemon, tmp_path, capsys
 ):
     """Its layout (wrist camera, render size, rate) and the options its episodes noted are
     compared; what it never recorded (here the physics step) cannot be, and is accepted."""
@@ -208,10 +216,10 @@ def test_a_dataset_from_before_the_recording_was_stored_resumes_on_what_it_recor
     del stored["spec"]["recording"]
     sidecar.write_text(json.dumps(stored))
 
-    with pytest.raises(SpecMismatchError, match=r"--noise-sigma: 0\.0 in the dataset, 0\.03 now"):
-        resume(old, "--noise-sigma", "0.03")
-    with pytest.raises(SpecMismatchError, match=r"wrist_camera: \{.*'rpy': \[3\.14159265"):
-        resume(old, overrides=["robot.wrist_camera.rpy=[3.0,0.0,-1.5]"])
+    code = resume(old, "--noise-sigma", "0.03")
+    refused(capsys, code, r"--noise-sigma: 0\.0 in the dataset, 0\.03 now")
+    code = resume(old, overrides=["robot.wrist_camera.rpy=[3.0,0.0,-1.5]"])
+    refused(capsys, code, r"wrist_camera: \{.*'rpy': \[3\.14159265")
     assert DatasetReader(old).num_episodes == 1
     assert resume(old, episodes="1", overrides=["sim.physics_dt=0.001"]) == 0
     assert DatasetReader(old).spec.recording is None  # not claimed after the fact

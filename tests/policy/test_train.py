@@ -304,7 +304,8 @@ def test_eval_renders_the_wrist_views_the_checkpoint_was_trained_on(dataset_dir,
              str(tmp_path / out), "--json", "criteria.stage_timeout_s=0.5", *extra],
             capture_output=True, text=True, timeout=300, check=False,
         )  # fmt: skip
-        assert result.returncode == 0, result.stderr
+        # A 2-step policy given 0.5 s per stage fails its trial: exit 1 is that verdict.
+        assert result.returncode == 1, result.stderr
         return json.loads(result.stdout)
 
     # rpy from the checkpoint (not the config's default), fovy from the command line.
