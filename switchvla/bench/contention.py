@@ -29,6 +29,33 @@ def default_cpu() -> int | None:
     return cpus[-1] if len(cpus) > 1 else None
 
 
+def other_cpu(busy: int | None) -> int | None:
+    """The first CPU this process may run on other than `busy` (None: none, or no affinity)."""
+    if busy is None or not hasattr(os, "sched_getaffinity"):
+        return None
+    free = sorted(os.sched_getaffinity(0) - {busy})
+    return free[0] if free else None
+
+
+@contextmanager
+def own_core(cpu: int | None) -> Iterator[int | None]:
+    """Pin the calling thread to `cpu` for the block (None: leave it where it is).
+
+    A control loop that shares its core with a CPU-bound process loses a scheduler slice
+    (4-7 ms here) whenever the other one is scheduled: the filter's tail under load is that
+    preemption, not its own work. Owning a core (here; `taskset -c 0 python -m switchvla.run`
+    for a real loop) removes it. Yields the pinned CPU."""
+    if cpu is None or not hasattr(os, "sched_setaffinity"):
+        yield None
+        return
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        yield cpu
+    finally:
+        os.sched_setaffinity(0, before)
+
+
 @contextmanager
 def competing_process(cpu: int | None) -> Iterator[dict]:
     """Run a busy-loop process for the duration of the block, pinned to `cpu` (None: wherever

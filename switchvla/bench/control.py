@@ -12,9 +12,11 @@ costs the same.
 Latency (`filter_latency`, and the flat `filter_step_ms_*` / `filter_step_competing_ms_*`
 keys): the "near" scenario with the default solver, timed first as the machine is (its load
 average is reported: "idle" is only idle on an idle machine) and then with a CPU-bound process
-the bench starts itself, pinned to the last CPU (`--compete-cpu`). Besides median, p99 and max
-of the wall time per step it reports the thread's CPU time per step and the fraction of steps
-the thread was preempted in: wall minus CPU time is time the filter was not running."""
+the bench starts itself, pinned to the last CPU (`--compete-cpu`; `--control-cpu` pins the
+timed filter too, as a control loop owning its core). Besides median, p99 and max of the wall
+time per step it reports the thread's CPU time per step, the fraction of steps the thread was
+preempted in (wall minus CPU time is time the filter was not running) and, on a virtual
+machine, the host's steal time (`steal_fraction`), which the guest sees as neither."""
 
 from __future__ import annotations
 
@@ -28,7 +30,7 @@ from dataclasses import replace
 import numpy as np
 
 from switchvla import cli
-from switchvla.bench.contention import competing_process, default_cpu
+from switchvla.bench.contention import competing_process, default_cpu, other_cpu, own_core
 from switchvla.bench.timing import summary, time_calls
 
 #: The latency targets: p99 (ms) of a filter step idle and with a competing process.
@@ -102,6 +104,23 @@ def _involuntary_switches() -> int:
     return 0 if who is None else resource.getrusage(who).ru_nivcsw
 
 
+def _cpu_or_auto(text: str) -> int | str:
+    """An argparse type: a CPU number (>= 0) or 'auto'."""
+    return "auto" if text == "auto" else cli.integer(0)(text)
+
+
+def _steal_ticks() -> tuple[int, int]:
+    """(steal, total) clock ticks of all CPUs from /proc/stat ((0, 0) where there is none):
+    the time a virtual machine's host ran something else on its CPUs, which the guest sees
+    as wall time without CPU time and no preemption of its own."""
+    try:
+        with open("/proc/stat") as stat:
+            fields = [int(v) for v in stat.readline().split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
+
+
 def _latency(filt, robot, proposals: list[np.ndarray]) -> dict:
     """Wall and thread CPU time (ms) of each filter step over `proposals` after 10 warm-up
     steps: median, p99 and max, and the fraction of steps the thread was preempted in."""
@@ -109,6 +128,7 @@ def _latency(filt, robot, proposals: list[np.ndarray]) -> dict:
     filt.reset(start)
     current = start
     wall, cpu, preempted = [], [], 0
+    steal_before, total_before = _steal_ticks()
     for i, proposal in enumerate(proposals):
         switches = _involuntary_switches()
         begin, begin_cpu = time.perf_counter(), time.thread_time()
@@ -118,6 +138,7 @@ def _latency(filt, robot, proposals: list[np.ndarray]) -> dict:
             wall.append((end - begin) * 1e3)
             cpu.append((end_cpu - begin_cpu) * 1e3)
             preempted += _involuntary_switches() > switches
+    steal_after, total_after = _steal_ticks()
     wall_ms, cpu_ms = np.asarray(wall), np.asarray(cpu)
     return {
         "median_ms": float(np.median(wall_ms)),
@@ -127,21 +148,27 @@ def _latency(filt, robot, proposals: list[np.ndarray]) -> dict:
         "cpu_p99_ms": float(np.percentile(cpu_ms, 99)),
         "cpu_max_ms": float(cpu_ms.max()),
         "preempted_fraction": preempted / wall_ms.size,
+        "steal_fraction": (steal_after - steal_before) / max(total_after - total_before, 1),
         "n": int(wall_ms.size),
     }
 
 
-def filter_latency(filt, robot, steps: int, compete_cpu: int | None) -> dict:
-    """`_latency` idle, then with a competing CPU-bound process pinned to `compete_cpu`."""
+def filter_latency(
+    filt, robot, steps: int, compete_cpu: int | None, control_cpu: int | None = None
+) -> dict:
+    """`_latency` idle, then with a competing CPU-bound process pinned to `compete_cpu`; the
+    filter's thread pinned to `control_cpu` in both (None: wherever the scheduler puts it)."""
     affinity = getattr(os, "sched_getaffinity", None)
     proposals = _proposals(robot, _near_command(robot), steps + 10, 0, SCENARIOS["near"])
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    idle = _latency(filt, robot, proposals)
-    with competing_process(compete_cpu) as competitor:
-        competing = _latency(filt, robot, proposals)
+    with own_core(control_cpu) as pinned:
+        idle = _latency(filt, robot, proposals)
+        with competing_process(compete_cpu) as competitor:
+            competing = _latency(filt, robot, proposals)
     return {
         "idle": {**idle, "load_average_1min": load},
         "competing": {**competing, "competitor_cpu": competitor["cpu"]},
+        "control_cpu": pinned,
         "targets_p99_ms": LATENCY_TARGETS_MS,
         "within_targets": {
             "idle": idle["p99_ms"] <= LATENCY_TARGETS_MS["idle"],
@@ -229,6 +256,13 @@ def main(argv: list[str]) -> int:
         default=default_cpu(),
         help="CPU the competing process is pinned to (default: the last one; -1: not pinned)",
     )
+    parser.add_argument(
+        "--control-cpu",
+        type=_cpu_or_auto,
+        default=None,
+        help="CPU the timed filter is pinned to (default: not pinned; 'auto': one the "
+        "competitor does not use)",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON only")
     parser.add_argument("overrides", nargs="*", help="hydra overrides, e.g. controller.solver=osqp")
     args = parser.parse_args(argv)
@@ -249,8 +283,9 @@ def main(argv: list[str]) -> int:
     for name in solvers:
         solvers[name]["qp"] = _solver_accuracy(problems, name, controller.solver)
     compete_cpu = None if args.compete_cpu is None or args.compete_cpu < 0 else args.compete_cpu
+    control_cpu = other_cpu(compete_cpu) if args.control_cpu == "auto" else args.control_cpu
     latency = filter_latency(
-        SafetyFilter(kinematics, controller), robot, args.latency_steps, compete_cpu
+        SafetyFilter(kinematics, controller), robot, args.latency_steps, compete_cpu, control_cpu
     )
 
     filt = SafetyFilter(kinematics, controller)

@@ -22,3 +22,23 @@ def test_the_control_bench_reports_idle_and_competing_latency(capsys):
         assert 0 <= run["preempted_fraction"] <= 1 and run["cpu_p99_ms"] > 0
     assert latency["targets_p99_ms"] == {"idle": 2.0, "competing": 5.0}
     assert set(latency["within_targets"]) == {"idle", "competing"}
+
+
+def test_the_timed_filter_owns_a_core_the_competitor_does_not_use_and_gives_it_back():
+    """On a machine with two or more CPUs the filter's thread runs pinned to a CPU other than
+    the competitor's during the measurement, and its affinity is restored afterwards."""
+    import os
+
+    import pytest
+
+    from switchvla.bench.contention import other_cpu, own_core
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one CPU: nothing to pin apart")
+    before = os.sched_getaffinity(0)
+    busy = max(before)
+    cpu = other_cpu(busy)
+    assert cpu is not None and cpu != busy and cpu in before
+    with own_core(cpu) as pinned:
+        assert pinned == cpu and os.sched_getaffinity(0) == {cpu}
+    assert os.sched_getaffinity(0) == before
