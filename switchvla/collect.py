@@ -281,6 +281,7 @@ def main(argv: list[str]) -> int:
         return executor is None or len(futures) >= 2 * args.workers
 
     progress = tqdm(total=total, unit="episode", disable=None)
+    gave_up = None
     try:
         refill(submit)
         while ready or futures:
@@ -294,7 +295,9 @@ def main(argv: list[str]) -> int:
                 failures[task_name] += 1
                 log.info("skipped: %s", error)
                 if failures[task_name] > args.max_failures:
-                    raise RuntimeError(f"{task_name}: more than {args.max_failures} failed seeds")
+                    limit = args.max_failures
+                    gave_up = f"{task_name}: more than {limit} failed seeds (last: {error})"
+                    break
             else:
                 if writer is None:
                     writer = DatasetWriter(args.out, spec)
@@ -306,6 +309,12 @@ def main(argv: list[str]) -> int:
         progress.close()
         if executor is not None:
             executor.shutdown(cancel_futures=True)
+    if gave_up is not None:  # the run's verdict, not a mistake in its input: exit 1
+        kept = sum(collected.values())
+        if writer is not None:
+            writer.close()
+        print(f"error: {gave_up}; the {kept} episode(s) recorded are kept", file=sys.stderr)
+        return cli.EXIT_FAILED
     if writer is None:
         print("nothing to collect: the dataset is complete")
         return 0

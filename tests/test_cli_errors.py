@@ -222,3 +222,22 @@ def test_mujoco_warnings_write_no_log_file(tmp_path, monkeypatch, caplog):
         mujoco.mj_step(model, data)
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     assert any("unstable" in record.getMessage() for record in caplog.records)
+
+
+def test_collect_giving_up_on_failed_seeds_is_exit_1_keeping_what_it_recorded(
+    tmp_path, capsys, monkeypatch
+):
+    """More failed seeds than `--max-failures` is the run's verdict (exit 1, one line), not a
+    traceback; the dataset's lock is released, so the same command can resume."""
+    import switchvla.collect as module
+
+    monkeypatch.setattr(module, "_record", lambda job: (job, None, "the expert missed"))
+    out = tmp_path / "ds"
+    argv = ["--scene", "workstation1", "--tasks", "R1.1", "--episodes-per-task", "1",
+            "--max-failures", "0", "--out", str(out), "sim.image_height=32", "sim.image_width=32"]  # fmt: skip
+    assert collect(argv) == cli.EXIT_FAILED
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    last = err.strip().splitlines()[-1]
+    assert last == "error: lemon_to_plate: more than 0 failed seeds (last: the expert missed); the 0 " \
+        "episode(s) recorded are kept", err
