@@ -234,10 +234,14 @@ def test_collect_giving_up_on_failed_seeds_is_exit_1_keeping_what_it_recorded(
     monkeypatch.setattr(module, "_record", lambda job: (job, None, "the expert missed"))
     out = tmp_path / "ds"
     argv = ["--scene", "workstation1", "--tasks", "R1.1", "--episodes-per-task", "1",
-            "--max-failures", "0", "--out", str(out), "sim.image_height=32", "sim.image_width=32"]  # fmt: skip
+            "--max-failures", "0", "--out", str(out), "sim.image_height=32",
+            "sim.image_width=32"]  # fmt: skip
     assert collect(argv) == cli.EXIT_FAILED
     err = capsys.readouterr().err
     assert "Traceback" not in err
     last = err.strip().splitlines()[-1]
-    assert last == "error: lemon_to_plate: more than 0 failed seeds (last: the expert missed); the 0 " \
-        "episode(s) recorded are kept", err
+    expected = (
+        "error: lemon_to_plate: more than 0 failed seeds (last: the expert missed); "
+        "the 0 episode(s) recorded are kept"
+    )
+    assert last == expected, err
