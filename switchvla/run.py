@@ -36,8 +36,9 @@ def default_checkpoint(scene: str) -> Path:
 
 
 def resolve_policy(spec: str | None, scene: str) -> str:
-    """`scripted`, a checkpoint path, or (None) the scene's shipped checkpoint."""
-    if spec == "scripted":
+    """`scripted`, a checkpoint path, a policy server's address, or (None) the scene's
+    shipped checkpoint."""
+    if spec == "scripted" or (spec or "").startswith(("ws://", "wss://")):
         return spec
     path = Path(spec) if spec else default_checkpoint(scene)
     if not path.exists():
@@ -90,7 +91,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument(
         "--policy",
         default=None,
-        help="'scripted', a checkpoint file or folder (default: checkpoints/<scene>/)",
+        help="'scripted', a checkpoint file or folder (default: checkpoints/<scene>/), or a "
+        "policy server ws://HOST:PORT[?timeout_s=T]",
     )
     parser.add_argument(
         "--scenario",
@@ -185,6 +187,7 @@ def main(argv: list[str]) -> int:
         "loop_hz": steps / wall if wall > 0 else None,
         "policy_step_ms_median": policy_ms[len(policy_ms) // 2] if policy_ms else None,
         "filter_active_steps": sum(bool(entry.filter_active) for entry in trial.log),
+        "policy_holds": sum(bool(entry.policy_hold) for entry in trial.log),
         "unsafe_commands_executed": trial.unsafe_commands_executed,
         "collisions": trial.collisions,
         "behaviors": [entry.behavior for entry in trial.log],

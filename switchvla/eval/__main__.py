@@ -27,7 +27,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--scene", default="workstation1", help=f"one of {group_choices('scene')}")
-    parser.add_argument("--policy", default="scripted", help="'scripted' or a checkpoint path")
+    parser.add_argument(
+        "--policy",
+        default="scripted",
+        help="'scripted', a checkpoint path, or a policy server: ws://HOST:PORT[?timeout_s=T]",
+    )
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--suite", default="pairwise", help="single, pairwise or long")
     source.add_argument("--scenario", type=Path, help="a scenario YAML file")
@@ -57,7 +61,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.scene not in group_choices("scene"):
         parser.error(f"unknown scene {args.scene!r}; valid: {group_choices('scene')}")
-    if args.policy != "scripted" and not Path(args.policy).exists():
+    remote = args.policy.startswith(("ws://", "wss://"))
+    if args.policy != "scripted" and not remote and not Path(args.policy).exists():
         parser.error(f"--policy {args.policy!r}: no such checkpoint (or use 'scripted')")
     return args
 
@@ -71,6 +76,8 @@ def main(argv: list[str]) -> int:
     from switchvla.eval.evaluate import (
         check_cases,
         evaluation_setup,
+        policy_label,
+        policy_reads_images,
         run_trials,
         summarize,
     )
@@ -78,7 +85,7 @@ def main(argv: list[str]) -> int:
     from switchvla.io_utils import write_json
     from switchvla.sim.video import VideoRecorder
 
-    render = args.videos > 0 or args.policy != "scripted"
+    render = args.videos > 0 or policy_reads_images(args.policy)
     overrides, config, scenarios = evaluation_setup(
         args.scene, args.policy, args.overrides, render, args.suite, args.scenario
     )
@@ -118,7 +125,7 @@ def main(argv: list[str]) -> int:
         cases=args.cases,
     )
     summary = summarize(records)
-    label = "scripted" if args.policy == "scripted" else Path(args.policy).name
+    label = policy_label(args.policy)
     outputs = {}
     for name, (markdown, rows) in {
         "cases": report.case_table(label, summary),
@@ -160,6 +167,8 @@ def main(argv: list[str]) -> int:
             f"steps the filter changed, of {steps}: "
             + (", ".join(f"{kind} {n}" for kind, n in corrected.items()) or "none")
         )
+        if summary["policy_holds"]:
+            print(f"steps held for a late policy reply: {summary['policy_holds']}")
         print(f"logs, tables, chart and videos in {args.out}")
     failed = any(not record["success"] for record in records)
     return cli.EXIT_FAILED if failed else cli.EXIT_OK

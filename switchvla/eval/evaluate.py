@@ -33,6 +33,7 @@ from switchvla.eval.scenario import Scenario
 from switchvla.eval.stored_trial import read_trial
 from switchvla.io_utils import write_json
 from switchvla.parallel import exit_with_parent
+from switchvla.policies.remote import is_remote
 
 _WORKER: dict = {}
 
@@ -60,6 +61,10 @@ def policy_identity(spec: str) -> str:
     it: what a stored trial was run with, whatever the folder is called now."""
     if spec == "scripted":
         return "scripted"
+    if is_remote(spec):
+        from switchvla.policies.remote.client import served_metadata
+
+        return f"served {served_metadata(spec).identity}"
     from switchvla.policies.checkpoint import resolve_checkpoint
     from switchvla.policies.pose_estimator.checkpoint_pose_estimator import estimator_beside
 
@@ -72,7 +77,15 @@ def policy_identity(spec: str) -> str:
 
 
 def make_policy(spec: str, env, config: AppConfig, seed: int):
-    """`scripted` (the switching expert) or a checkpoint path (a learned policy)."""
+    """`scripted` (the switching expert), a checkpoint path (a learned policy) or the address
+    of a policy server (`ws://HOST:PORT`, checked against `config`)."""
+    if is_remote(spec):
+        from switchvla.policies.remote.client import RemotePolicy
+        from switchvla.policies.remote.setup import check_served
+
+        policy = RemotePolicy(spec, seed)
+        check_served(policy.metadata, config, spec)
+        return policy
     if spec == "scripted":
         from switchvla.expert.policy import ExpertPolicy
         from switchvla.expert.solver import PlacoArmSolver
@@ -86,12 +99,40 @@ def make_policy(spec: str, env, config: AppConfig, seed: int):
 
 def policy_overrides(spec: str, overrides: list[str], scene: str) -> list[str]:
     """Config overrides a policy brings along: a checkpoint's camera views on `scene` (less
-    what the user's `overrides` set), none for the scripted expert. Raises `CheckpointError`."""
+    what the user's `overrides` set), a served policy's likewise, none for the scripted expert.
+    Raises `CheckpointError` (or `RemotePolicyError`)."""
     if spec == "scripted":
         return []
+    if is_remote(spec):
+        from switchvla.policies.remote.setup import served_overrides
+
+        return served_overrides(spec, overrides, scene)
     from switchvla.policies.loading import camera_overrides
 
     return camera_overrides(spec, overrides, scene)
+
+
+def policy_reads_images(spec: str) -> bool:
+    """Must the simulator render for this policy? Not for the expert, nor for a served policy
+    that reads no camera."""
+    if spec == "scripted":
+        return False
+    if is_remote(spec):
+        from switchvla.policies.remote.client import served_metadata
+
+        return bool(served_metadata(spec).cameras)
+    return True
+
+
+def policy_label(spec: str) -> str:
+    """The policy's name in tables: `scripted`, the checkpoint folder, or `NAME@ADDRESS`."""
+    if spec == "scripted":
+        return spec
+    if is_remote(spec):
+        from switchvla.policies.remote.client import RemoteAddress, served_metadata
+
+        return f"{served_metadata(spec).policy}@{RemoteAddress.parse(spec).url}"
+    return Path(spec).name
 
 
 def evaluation_setup(
@@ -350,4 +391,8 @@ def summarize(records: list[dict]) -> dict:
         "unsafe_commands_executed": int(sum(r["unsafe_commands_executed"] for r in records)),
         "collisions": int(sum(r["collisions"] for r in records)),
         "filter_steps": filter_steps(records),
+        # steps at which a served policy replied too late and the robot held its target
+        "policy_holds": int(
+            sum(bool(step.get("policy_hold")) for r in records for step in r.get("log", ()))
+        ),
     }

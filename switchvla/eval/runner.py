@@ -48,6 +48,8 @@ class StepLog:
     target_raw_estimate_error_m: list[float] | None = None
     # The arms whose empty grasp recovery.regrasp was reopening this step (runtime.regrasp).
     regrasp_arms: list[int] | None = None
+    # Why the policy held its last target this step (a served policy's late reply), or None.
+    policy_hold: str | None = None
 
 
 @dataclass
@@ -139,6 +141,7 @@ def run_trial(
             target_estimate_yaw_error_rad=yaw_error,
             target_raw_estimate_error_m=raw_error,
             regrasp_arms=out.info.get("regrasp_arms"),
+            policy_hold=out.info.get("policy_hold"),
         )
         trial.log.append(entry)
         if on_step is not None:
