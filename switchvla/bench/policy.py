@@ -5,7 +5,9 @@ A step that predicts a new chunk (10 Euler steps) is the expensive case (`chunk_
 steps of `replan_every = 1`); with `replan_every = n` only every n-th step predicts and the
 others read the ensembler. The top-level `step_ms_*` and `loop_hz` are those of the shipped
 setting (`inference.replan_every` in configs/policy/switchvla.yaml, or the checkpoint's);
-every n in `--replan` is reported under `cpu` and `loop`.
+every n in `--replan` is reported under `cpu` and `loop`. `served` is the same policy behind a
+local policy server (`switchvla.serve`) in the closed loop: client round trip and server-side
+step time (`--served-steps`, 0 skips it).
 Weights are random unless `--checkpoint` names a trained policy (timings do not depend on
 the values). Threads: `--threads` (default 1: on a shared 2-core machine a second OpenMP
 thread competing with another process makes small matmuls up to 100x slower).
@@ -152,6 +154,9 @@ def main(argv: list[str]) -> int:
     )
     parser.add_argument("--florence-steps", type=int, default=5, help="0 skips florence2_base")
     parser.add_argument("--loop-steps", type=int, default=90)
+    parser.add_argument(
+        "--served-steps", type=int, default=45, help="served closed-loop steps (0 skips)"
+    )
     parser.add_argument("--train-batch", type=int, default=32)
     parser.add_argument("--train-steps", type=int, default=4)
     parser.add_argument("--threads", type=int, default=1, help="torch threads (0: leave)")
@@ -209,6 +214,10 @@ def main(argv: list[str]) -> int:
     result["step_ms_mean"] = default["step_ms_mean"]
     result["loop_hz"] = result["loop"][f"replan_every_{shipped}"]["loop_hz"]
     result["resting_filter"] = resting_filter_times(policy, observation)
+    if args.served_steps > 0:
+        from switchvla.bench.served import served_loop
+
+        result["served"] = served_loop(env, cpu_policy(shipped), config, args.served_steps)
     if args.florence_steps > 0:
         policy = random_policy("florence2_base", config, 1)
         result["florence2_base"] = step_figures(
