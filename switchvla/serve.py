@@ -108,8 +108,9 @@ def reads_cameras(policy: Any) -> list[str]:
     """The cameras a loaded policy reads: an image policy's, or its pose estimator's."""
     from switchvla.runtime.estimated_poses import EstimatedPoses
 
-    learned = getattr(policy, "policy", policy)
-    cameras = list(learned.config.cameras) if learned.config.observation == "rgb" else []
+    model = getattr(getattr(policy, "policy", policy), "config", None)  # a learned policy's
+    rgb = model is not None and getattr(model, "observation", None) == "rgb"
+    cameras = list(model.cameras) if rgb else []
     estimator = policy.addition(EstimatedPoses) if hasattr(policy, "addition") else None
     if estimator is not None:
         cameras += [c for c in estimator.reader.config.cameras if c not in cameras]

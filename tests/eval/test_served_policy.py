@@ -259,3 +259,16 @@ def test_the_serve_command_serves_run_and_refuses_a_bad_checkpoint_in_one_line(t
     )  # fmt: skip
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
     assert bad.stderr.startswith("error: ") and "none" in bad.stderr
+
+
+def test_the_policy_bench_reports_the_served_round_trip_and_server_time():
+    from switchvla.bench.served import served_loop
+    from switchvla.sim.env import WorkstationEnv
+
+    config = load_config(["scene=workstation2", "sim.render=false"])
+    env = WorkstationEnv.from_config(config)
+    figures = served_loop(env, SlowStill(0.0), config, steps=6)
+    env.close()
+    assert figures["n"] == 6 and figures["holds"] == 0 and figures["loop_hz"] > 0
+    assert figures["round_trip_ms_median"] >= figures["server_ms_median"] >= 0
+    assert figures["round_trip_ms_p99"] >= figures["round_trip_ms_median"]
