@@ -11,3 +11,7 @@ defaults:
 
 seed: 0
 output_dir: outputs
+# true: `load_policy` (run, eval) also reads old pickled checkpoints (policy.pt,
+# pose_estimator.pt) with torch.load(weights_only=True); convert them instead:
+# python -m switchvla.policies.convert DIR.
+allow_legacy_pickle: false

@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     defaults = FollowSettings()
     parser.add_argument("--scene", required=True, help="workstation1 or workstation2")
-    parser.add_argument("--estimator", type=Path, required=True, help="pose_estimator.pt")
+    parser.add_argument("--estimator", type=Path, required=True, help="pose_estimator.safetensors")
     parser.add_argument("--dataset", nargs="+", required=True, help="datasets to probe")
     parser.add_argument("--cache-dir", type=Path, required=True, help="decoded-frame cache")
     parser.add_argument("--radius", type=float, default=defaults.radius)

@@ -161,10 +161,10 @@ def test_a_checkpoint_of_the_other_scene_is_one_line(tmp_path, capsys, entry):
 def test_a_truncated_pose_estimator_is_one_line(tmp_path, capsys):
     broken = tmp_path / "ws1"
     shutil.copytree(WS1, broken)
-    estimator = broken / "pose_estimator.pt"
+    estimator = broken / "pose_estimator.safetensors"
     estimator.write_bytes(estimator.read_bytes()[:100_000])
     argv = ["--scene", "workstation1", "--policy", str(broken), "--no-video"]
-    refused(capsys, run([*argv, "--out", str(tmp_path / "out")]), "pose_estimator.pt")
+    refused(capsys, run([*argv, "--out", str(tmp_path / "out")]), "pose_estimator.safetensors")
 
 
 @pytest.mark.parametrize("entry", [run, evaluate])

@@ -80,7 +80,8 @@ def test_a_shortened_workstation1_recipe_runs_end_to_end_and_resumes(tmp_path, c
     dest = run_recipe(recipe)
     card = (dest / CARD_FILE).read_text()
     assert "Made by the recipe `python -m switchvla.train recipe=workstation1`" in card
-    assert "## Pose estimator (`pose_estimator.pt`)" in card
+    assert "## Pose estimator (`pose_estimator.safetensors`)" in card
+    assert not [f.name for f in dest.iterdir() if f.suffix == ".pt"]  # nothing pickled
     finished = json.loads((tmp_path / STATE_FILE).read_text())["finished"]
     assert list(finished) == [stage.name for stage in recipe.stages]
 

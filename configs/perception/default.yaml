@@ -1,4 +1,4 @@
-# Run-time perception of a camera policy: a state policy with a pose_estimator.pt beside it
+# Run-time perception of a camera policy: a state policy with a pose_estimator.safetensors beside it
 # (switchvla/training/estimator.py). Not stored in checkpoints; every policy that reads
 # the estimator's poses (switchvla, vla_base, vla_base_contact) gets the same.
 #

@@ -7,7 +7,7 @@ model: cpu
 model_overrides: {}
 # rgb: camera images (DaViT tokens); state: privileged object poses (fast experiments).
 observation: state
-# With observation state: a pose_estimator.pt (switchvla.training.estimator) whose poses,
+# With observation state: a pose_estimator.safetensors (switchvla.training.estimator) whose poses,
 # read off the images, the policy trains on in place of the recorded ones; null: recorded.
 pose_estimator: null
 # true: arm joints of each chunk as offsets from the joints at its start, grippers absolute

@@ -63,7 +63,7 @@ stages:
     args: [train, --dataset, "${params.data_dir}/ws1-dart-tilt", "${params.data_dir}/ws1-dart-tilt-pre",
            --out, "${work_dir}/hand-relative", --steps, "${params.finetune_steps}", --lr, "0.0005",
            --eval-every, "${params.estimator_eval_every}",
-           --init-from, "${work_dir}/estimator/pose_estimator.pt", --hand-relative]
+           --init-from, "${work_dir}/estimator/pose_estimator.safetensors", --hand-relative]
   - name: ship
     about: the continuation's checkpoint folder with its model card
     module: switchvla.training.ship
@@ -71,4 +71,4 @@ stages:
   - name: attach
     about: the estimator attached; the folder `run` and `eval` load
     module: switchvla.training.estimator
-    args: [attach, "${work_dir}/hand-relative/pose_estimator.pt", "${work_dir}/state-checkpoint", "${dest}"]
+    args: [attach, "${work_dir}/hand-relative/pose_estimator.safetensors", "${work_dir}/state-checkpoint", "${dest}"]

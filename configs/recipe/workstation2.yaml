@@ -64,4 +64,4 @@ stages:
   - name: attach
     about: the estimator attached; the folder `run` and `eval` load
     module: switchvla.training.estimator
-    args: [attach, "${work_dir}/estimator/pose_estimator.pt", "${work_dir}/state-checkpoint", "${dest}"]
+    args: [attach, "${work_dir}/estimator/pose_estimator.safetensors", "${work_dir}/state-checkpoint", "${dest}"]

@@ -56,18 +56,15 @@ def trial_seed(
 
 
 def policy_identity(spec: str) -> str:
-    """`scripted`, or a digest of the checkpoint's policy file and the pose estimator beside
-    it: what a stored trial was run with, whatever the folder is called now."""
+    """`scripted`, or a digest of the checkpoint's files and the pose estimator's beside
+    them: what a stored trial was run with, whatever the folder is called now."""
     if spec == "scripted":
         return "scripted"
-    from switchvla.policies.checkpoint import resolve_checkpoint
-    from switchvla.policies.pose_estimator.checkpoint_pose_estimator import estimator_beside
+    from switchvla.policies.loading import policy_files
 
-    file = resolve_checkpoint(spec)
     digest = hashlib.sha256()
-    for part in (file, estimator_beside(file)):
-        if part is not None:
-            digest.update(Path(part).read_bytes())
+    for part in policy_files(spec):
+        digest.update(Path(part).read_bytes())
     return f"sha256:{digest.hexdigest()[:16]}"
 
 

@@ -1,14 +1,16 @@
 """Checkpoint files: written atomically, read with errors that name the file and the problem.
 
-A run folder holds
+A policy checkpoint is a folder (a shipped one, or a run folder's `checkpoints/`) holding
 
-    checkpoints/policy.pt   what evaluation loads: EMA weights, model config, normalisation
-                            stats, task list, home poses, inference settings, scene, step
-    checkpoints/last.pt     the same plus the training state (raw weights, optimizer, step)
-                            that `python -m switchvla.train` resumes from
+    config.json         model config, normalisation stats, task list, home poses, inference
+                        settings, scene, camera views, step, format and version
+    model.safetensors   the EMA weights
 
-Both are plain `torch.save` dicts of tensors, numbers, strings and lists, so they load with
-`torch.load(weights_only=True)` (no pickled code runs on load).
+and nothing in either is unpickled on load (`checkpoint_files`). A run's `checkpoints/last.pt`
+is the resume file of `python -m switchvla.train` (raw weights, optimizer, step): a
+`torch.save` dict the trainer wrote itself on this machine, read back only by the trainer, with
+`torch.load(weights_only=True)`. The old single-file `policy.pt` loads only with
+`allow_pickle=True`; `python -m switchvla.policies.convert DIR` rewrites it as the pair above.
 """
 
 from __future__ import annotations
@@ -20,27 +22,29 @@ from typing import Any
 import torch
 
 from robots.description import CameraMount
-from switchvla.errors import UserError
 from switchvla.io_utils import atomic_path
+from switchvla.policies.checkpoint_files import (
+    CheckpointError,
+    read_legacy,
+    read_tensors_and_json,
+    write_tensors_and_json,
+)
 from switchvla.policies.common.normalization import NormStats
 from switchvla.policies.switchvla.configuration_switchvla import SwitchVLAConfig
 from switchvla.policies.task_table import TaskTable
 from switchvla.sim.scene_config import CameraConfig
 
+__all__ = ["CheckpointError", "PolicyCheckpoint", "read_checkpoint", "save_checkpoint"]
+
 FORMAT = "switchvla-policy"
-VERSION = 1
-POLICY_FILE = "policy.pt"
+VERSION = 2  # config.json + model.safetensors
+LEGACY_VERSION = 1  # policy.pt / last.pt: one torch.save dict
+CONFIG_FILE = "config.json"
+WEIGHTS_FILE = "model.safetensors"
+LEGACY_FILE = "policy.pt"
 RESUME_FILE = "last.pt"
 CHECKPOINT_DIR = "checkpoints"
-REQUIRED = ("format", "version", "model_config", "weights", "stats", "tasks", "home_poses")
-
-
-class CheckpointError(UserError, ValueError):
-    """A checkpoint that cannot be used; the message starts with the file's path."""
-
-    def __init__(self, path: str | Path, message: str) -> None:
-        super().__init__(f"{path}: {message}")
-        self.path = Path(path)
+REQUIRED = ("format", "version", "model_config", "stats", "tasks", "home_poses")
 
 
 @dataclass
@@ -88,51 +92,85 @@ class PolicyCheckpoint:
         return payload
 
 
-def save_checkpoint(path: str | Path, checkpoint: PolicyCheckpoint, *, with_training: bool) -> None:
-    """Write via a temp file and a rename: a killed job leaves the previous file intact."""
-    with atomic_path(path) as tmp:
-        torch.save(checkpoint.to_payload(with_training=with_training), tmp)
+def save_checkpoint(folder: str | Path, checkpoint: PolicyCheckpoint) -> Path:
+    """Write `config.json` and `model.safetensors` into `folder` (each atomically); returns
+    the config file, the path `read_checkpoint` resolves the folder to."""
+    folder = Path(folder)
+    payload = checkpoint.to_payload(with_training=False)
+    weights = payload.pop("weights")
+    payload["version"] = VERSION
+    write_tensors_and_json(folder / WEIGHTS_FILE, folder / CONFIG_FILE, weights, payload)
+    return folder / CONFIG_FILE
+
+
+def save_resume(file: str | Path, checkpoint: PolicyCheckpoint) -> None:
+    """The trainer's own resume file (`last.pt`, optimizer state included): a torch dict of
+    tensors and plain containers, written via a temp file and a rename."""
+    payload = checkpoint.to_payload(with_training=True)
+    payload["version"] = LEGACY_VERSION
+    with atomic_path(file) as tmp:
+        torch.save(payload, tmp)
+
+
+def is_legacy(file: Path) -> bool:
+    """A torch (pickle) file: the old `policy.pt`, or a resume file."""
+    return file.suffix == ".pt"
 
 
 def resolve_checkpoint(path: str | Path) -> Path:
-    """A file, a `checkpoints/` folder or a run folder -> the policy file to load."""
+    """A checkpoint folder, a run folder or one of a checkpoint's files -> the file that names
+    the checkpoint: its `config.json`, else (the old format) its `policy.pt`."""
     path = Path(path)
     if path.is_file():
-        return path
-    for candidate in (
-        path / POLICY_FILE,
-        path / CHECKPOINT_DIR / POLICY_FILE,
-        path / RESUME_FILE,
-        path / CHECKPOINT_DIR / RESUME_FILE,
-    ):
-        if candidate.is_file():
-            return candidate
+        if path.name in (CONFIG_FILE, WEIGHTS_FILE):
+            return path.parent / CONFIG_FILE
+        if is_legacy(path):
+            return path
+        raise CheckpointError(path, f"not a checkpoint file ({CONFIG_FILE}, {WEIGHTS_FILE})")
+    for name in (CONFIG_FILE, LEGACY_FILE):
+        for candidate in (path / name, path / CHECKPOINT_DIR / name):
+            if candidate.is_file():
+                return candidate
     if path.is_dir():
         raise CheckpointError(
-            path, f"no {POLICY_FILE} or {RESUME_FILE} here or under {CHECKPOINT_DIR}/"
+            path, f"no {CONFIG_FILE} + {WEIGHTS_FILE} here or under {CHECKPOINT_DIR}/"
         )
     raise CheckpointError(path, "no such checkpoint file or folder")
 
 
-def read_checkpoint(path: str | Path) -> PolicyCheckpoint:
-    """Load and check a checkpoint; every problem is a `CheckpointError` naming the file."""
+def checkpoint_files(file: Path) -> list[Path]:
+    """The files of the checkpoint `resolve_checkpoint` named by `file`."""
+    return [file] if is_legacy(file) else [file, file.parent / WEIGHTS_FILE]
+
+
+def read_checkpoint(path: str | Path, *, allow_pickle: bool = False) -> PolicyCheckpoint:
+    """Load and check a checkpoint; every problem is a `CheckpointError` naming the file. An
+    old `.pt` checkpoint loads only with `allow_pickle` (and `weights_only=True`)."""
     file = resolve_checkpoint(path)
-    try:
-        payload = torch.load(file, map_location="cpu", weights_only=True)
-    except Exception as error:  # truncated zip, wrong file type, unpickling refused
-        raise CheckpointError(
-            file, f"unreadable or corrupt ({type(error).__name__}: {error})"
-        ) from None
+    if is_legacy(file):
+        return _checked(file, read_legacy(file, allow_pickle=allow_pickle), LEGACY_VERSION)
+    weights, payload = read_tensors_and_json(file.parent / WEIGHTS_FILE, file)
+    payload["weights"] = weights
+    return _checked(file, payload, VERSION)
+
+
+def read_resume(file: str | Path) -> PolicyCheckpoint:
+    """The trainer's `last.pt` (self-written on this machine; `weights_only=True`)."""
+    file = Path(file)
+    return _checked(file, read_legacy(file, allow_pickle=True), LEGACY_VERSION)
+
+
+def _checked(file: Path, payload: Any, version: int) -> PolicyCheckpoint:
     if not isinstance(payload, dict):
         raise CheckpointError(file, f"holds a {type(payload).__name__}, not a checkpoint dict")
-    missing = [k for k in REQUIRED if k not in payload]
+    missing = [k for k in (*REQUIRED, "weights") if k not in payload]
     if missing:
         raise CheckpointError(file, f"not a SwitchVLA checkpoint: lacks {missing}")
-    if payload["format"] != FORMAT or payload["version"] != VERSION:
+    if payload["format"] != FORMAT or payload["version"] != version:
         raise CheckpointError(
             file,
             f"format {payload['format']!r} version {payload['version']}, "
-            f"expected {FORMAT!r} version {VERSION}",
+            f"expected {FORMAT!r} version {version}",
         )
     try:
         config = SwitchVLAConfig.from_dict(payload["model_config"])

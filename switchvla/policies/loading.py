@@ -10,8 +10,13 @@ and top camera into config overrides, which the evaluation and the demo apply be
 build the simulator (an override the user gives for the same field wins, with a warning).
 Inference settings in `config.raw["policy"]["inference"]` (when the evaluation composes a
 policy group) override the checkpoint's. A state-observation checkpoint folder that also holds
-`pose_estimator.pt` (`switchvla.training.estimator attach`) loads as a camera policy: the
-estimator's poses replace the simulator's before the policy sees the observation.
+`pose_estimator.safetensors` (`switchvla.training.estimator attach`) loads as a camera policy:
+the estimator's poses replace the simulator's before the policy sees the observation.
+
+Nothing here unpickles: a checkpoint is `config.json` + `model.safetensors` (`checkpoint`).
+The old `policy.pt` / `pose_estimator.pt` load only with `allow_pickle=True`, or the config key
+`allow_legacy_pickle=true` (`run` and `eval` take it as an override), and then with
+`torch.load(weights_only=True)`.
 """
 
 from __future__ import annotations
@@ -29,13 +34,16 @@ from switchvla.config import AppConfig, override_key
 from switchvla.policies.checkpoint import (
     CheckpointError,
     PolicyCheckpoint,
+    checkpoint_files,
     load_weights,
     read_checkpoint,
     resolve_checkpoint,
 )
+from switchvla.policies.checkpoint_files import OPT_IN_KEY, opted_in
 from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
     EstimatorCheckpoint,
     estimator_beside,
+    estimator_files,
 )
 from switchvla.policies.pose_estimator.processor_pose_estimator import PoseReader
 from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel
@@ -61,9 +69,10 @@ def camera_overrides(
 ) -> list[str]:
     """Overrides that render the cameras as the checkpoint's training images were: its wrist
     mount and `scene`'s top camera (the only scene's where None), less the fields the user's
-    `overrides` set themselves (with a warning); [] when the checkpoint records neither."""
+    `overrides` set themselves (with a warning); [] when the checkpoint records neither. An
+    old `policy.pt` is read only where `overrides` set `allow_legacy_pickle=true`."""
     file = resolve_checkpoint(policy)
-    checkpoint = read_checkpoint(file)
+    checkpoint = read_checkpoint(file, allow_pickle=opted_in(overrides))
     if scene is None and len(checkpoint.scenes) == 1:
         scene = checkpoint.scenes[0]
     recorded: list[tuple[str, dict[str, Any], list[str]]] = []
@@ -87,6 +96,13 @@ def camera_overrides(
                 kept,
             )
     return chosen
+
+
+def policy_files(path: str | Path) -> list[Path]:
+    """The files that make a checkpoint's policy: its own and its pose estimator's."""
+    file = resolve_checkpoint(path)
+    found = estimator_beside(file)
+    return checkpoint_files(file) + ([] if found is None else estimator_files(found))
 
 
 def build_model(checkpoint: PolicyCheckpoint, file: str | Path) -> SwitchVLAModel:
@@ -158,27 +174,36 @@ def inference_settings(checkpoint: PolicyCheckpoint, config: AppConfig | None) -
     return InferenceSettings.from_dict(merged)
 
 
-def attached_estimator(file: Path, device: str | torch.device) -> PoseReader | None:
-    """The pose estimator beside a state policy's `policy.pt`, ready to run; None if none."""
+def attached_estimator(
+    file: Path, device: str | torch.device, *, allow_pickle: bool = False
+) -> PoseReader | None:
+    """The pose estimator beside a state policy's checkpoint, ready to run; None if none."""
     found = estimator_beside(file)
     if found is None:
         return None
     try:
-        return PoseReader(EstimatorCheckpoint.load(found), device)
+        return PoseReader(EstimatorCheckpoint.load(found, allow_pickle=allow_pickle), device)
     except (KeyError, TypeError, ValueError, RuntimeError) as error:
         raise CheckpointError(found, f"bad pose estimator ({error})") from None
 
 
 def load_policy(
-    path: str | Path, config: AppConfig, *, device: str | torch.device | None = None
+    path: str | Path,
+    config: AppConfig,
+    *,
+    device: str | torch.device | None = None,
+    allow_pickle: bool | None = None,
 ) -> ComposedPolicy:
     """The checkpoint's policy with its run-time additions, in this order: a state policy with
-    a `pose_estimator.pt` beside it reads the poses off the cameras (`EstimatedPoses`, then the
+    a pose estimator beside it reads the poses off the cameras (`EstimatedPoses`, then the
     `perception.resting_filter`); any `policy.additions` the config names (`module:factory`,
     each called with the config: research diagnostics, e.g. `experiments.simulator_pose`); the
-    `recovery.regrasp` last. The learned policy is `.policy`."""
+    `recovery.regrasp` last. The learned policy is `.policy`. `allow_pickle` (default: the
+    config's `allow_legacy_pickle`) lets old `.pt` checkpoints load."""
     file = resolve_checkpoint(path)
-    policy, estimator = _learned_policy(file, config, device)
+    if allow_pickle is None:
+        allow_pickle = bool(config.raw.get(OPT_IN_KEY, False))
+    policy, estimator = _learned_policy(file, config, device, allow_pickle)
     try:
         additions = []
         if estimator is not None:
@@ -230,12 +255,14 @@ def regrasp(config: AppConfig) -> Regrasp | None:
 
 
 def _learned_policy(
-    file: Path, config: AppConfig, device: str | torch.device | None
+    file: Path, config: AppConfig, device: str | torch.device | None, allow_pickle: bool
 ) -> tuple[SwitchVLAPolicy, PoseReader | None]:
-    checkpoint = read_checkpoint(file)
+    checkpoint = read_checkpoint(file, allow_pickle=allow_pickle)
     device = device or ("cuda" if torch.cuda.is_available() else "cpu")
     estimator = (
-        attached_estimator(file, device) if checkpoint.model_config.observation == "state" else None
+        attached_estimator(file, device, allow_pickle=allow_pickle)
+        if checkpoint.model_config.observation == "state"
+        else None
     )
     check_compatible(checkpoint, config, file, estimator)
     model = build_model(checkpoint, file)

@@ -11,8 +11,8 @@ its estimates in place of the observation's poses before a state-observation pol
 so the pair reads only images, joints and language; the simulator's poses are never passed on.
 
     python -m switchvla.training.estimator train --dataset D [D ...] --out DIR
-    python -m switchvla.training.estimator score DIR/pose_estimator.pt --dataset D [D ...]
-    python -m switchvla.training.estimator attach DIR/pose_estimator.pt STATE_POLICY DEST
+    python -m switchvla.training.estimator score DIR/pose_estimator.safetensors --dataset D [D ...]
+    python -m switchvla.training.estimator attach DIR/pose_estimator.safetensors STATE_POLICY DEST
 
 `train` resumes from `DIR/estimator_last.pt`; `score` reports a trained estimator's held-out
 error on datasets (split as its training split them; rollouts score the closed-loop error);
@@ -273,7 +273,7 @@ def train(
     start, history, initial_command = 0, [], None
     resume = out / RESUME_FILE
     if resume.is_file():
-        saved = EstimatorCheckpoint.load(resume)
+        saved = EstimatorCheckpoint.load_resume(resume)
         if saved.config != config or saved.training is None:
             raise ValueError(
                 f"{resume}: made with another dataset or settings; remove it to restart"
@@ -352,7 +352,7 @@ def train(
                 f"step {done}: held-out normalised mse {report['normalised_mse']:.4f}, "
                 f"worst object position rmse {worst:.2f} cm, worst yaw rmse {turn:.1f} deg"
             )
-            checkpoint(done, report, with_training=True).save(resume)
+            checkpoint(done, report, with_training=True).save_resume(resume)
     final = checkpoint(s.steps, history[-1] if history else held_out_report(model, data), False)
     final.report = {**final.report, "elapsed_s_this_run": time.perf_counter() - started}
     final.save(out / ESTIMATOR_FILE)
@@ -442,7 +442,8 @@ def main(argv: list[str]) -> int:
     fit.add_argument(
         "--init-from",
         default=None,
-        help="pose_estimator.pt to start from (its weights and normalisation): fine-tuning",
+        help="pose_estimator.safetensors to start from (its weights and normalisation): "
+        "fine-tuning",
     )
     fit.add_argument(
         "--hand-relative",
@@ -467,12 +468,12 @@ def main(argv: list[str]) -> int:
     rate = commands.add_parser(
         "score", help="an estimator's held-out report on datasets (near-hand rows included)"
     )
-    rate.add_argument("estimator", type=Path, help="pose_estimator.pt")
+    rate.add_argument("estimator", type=Path, help="pose_estimator.safetensors (or its folder)")
     rate.add_argument("--dataset", nargs="+", required=True, help="the datasets it trained on")
     rate.add_argument("--cache-dir", type=Path, required=True, help="decoded-frame cache")
     rate.add_argument("--threads", type=cli.integer(1), default=2, help="torch threads")
     join = commands.add_parser("attach", help="a state policy + an estimator -> a camera policy")
-    join.add_argument("estimator", type=Path, help="pose_estimator.pt of `train`")
+    join.add_argument("estimator", type=Path, help="pose_estimator.safetensors of `train`")
     join.add_argument("policy", type=Path, help="a state-observation checkpoint (file or folder)")
     join.add_argument("dest", type=Path, help="the new checkpoint folder")
     args = parser.parse_args(argv)

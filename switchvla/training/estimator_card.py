@@ -9,7 +9,9 @@ from typing import Any
 from switchvla.io_utils import atomic_path
 from switchvla.policies.checkpoint import read_checkpoint, resolve_checkpoint
 from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
+    ESTIMATOR_CONFIG,
     ESTIMATOR_FILE,
+    LEGACY_FILE,
     EstimatorCheckpoint,
 )
 from switchvla.policies.pose_estimator.configuration_pose_estimator import PoseEstimatorConfig
@@ -22,8 +24,9 @@ ESTIMATOR_SECTION = f"## Pose estimator (`{ESTIMATOR_FILE}`)"
 
 
 def attach(estimator: Path, policy: Path, dest: Path) -> Path:
-    """Copy the state policy's checkpoint folder to `dest` with the estimator beside
-    `policy.pt`; refuses a policy that reads images, or one trained on other camera views."""
+    """Copy the state policy's checkpoint folder to `dest` with the estimator's files beside
+    its own; refuses a policy that reads images, or one trained on other camera views. Reads
+    no pickle: an old `policy.pt` or `pose_estimator.pt` is refused (convert it first)."""
     file = resolve_checkpoint(policy)
     checkpoint = read_checkpoint(file)
     if checkpoint.model_config.observation != "state":
@@ -51,9 +54,10 @@ def attach(estimator: Path, policy: Path, dest: Path) -> Path:
     if dest.resolve() != file.parent.resolve():
         dest.mkdir(parents=True, exist_ok=True)
         for item in file.parent.iterdir():
-            if item.is_file() and item.name != ESTIMATOR_FILE:
+            if item.is_file() and item.name not in (ESTIMATOR_FILE, ESTIMATOR_CONFIG, LEGACY_FILE):
                 shutil.copy2(item, dest / item.name)
-    shutil.copy2(estimator, dest / ESTIMATOR_FILE)
+    reader.save(dest)  # the files of the estimator as read, whichever path named them
+    (dest / LEGACY_FILE).unlink(missing_ok=True)  # an old estimator it replaces
     card = dest / "MODEL_CARD.md"
     before = card.read_text() if card.is_file() else ""
     # Attaching to a camera policy's folder replaces its estimator, and its card's section.
@@ -64,7 +68,7 @@ def attach(estimator: Path, policy: Path, dest: Path) -> Path:
     before = before.replace(f"checkpoints/{file.parent.name}\n", f"{dest}\n")
     before = before.replace(
         STATE_OBSERVATION,
-        "object poses read off the camera images by `pose_estimator.pt`, see below",
+        f"object poses read off the camera images by `{ESTIMATOR_FILE}`, see below",
     )
     with atomic_path(card) as tmp:
         tmp.write_text(before + estimator_card(reader, file, dest))
@@ -134,7 +138,7 @@ def estimator_card(reader: EstimatorCheckpoint, policy: Path, dest: Path) -> str
     return f"""
 {ESTIMATOR_SECTION}: this checkpoint reads the cameras
 
-With `{ESTIMATOR_FILE}` beside `policy.pt`, `load_policy` feeds the policy above the object
+With `{ESTIMATOR_FILE}` beside `model.safetensors`, `load_policy` feeds the policy above the object
 poses that `switchvla.training.estimator.PoseEstimator` reads off the
 {", ".join(reader.config.cameras)} images ({reader.config.image_size} px){joints} at
 every step; the simulator's poses never reach it. The estimator: a spatial-softmax keypoint

@@ -2,13 +2,16 @@
 
 DEST gets what `load_policy` needs and what a reader needs to trust it:
 
-    policy.pt      EMA weights, model config, stats, tasks, home poses, inference settings
-    config.yaml    the run's resolved training config
+    config.json        model config, stats, tasks, home poses, inference settings, cameras
+    model.safetensors  the EMA weights (config.json + model.safetensors load without pickle)
+    config.yaml        the run's resolved training config
     metrics.csv    held-out curves (action error, contact and behavior accuracy) and .png
     MODEL_CARD.md  data, budget, held-out figures, how to reproduce and how to load
 
 The model card is written from the files themselves (checkpoint, config, metrics, dataset
-metadata), so it cannot drift from what was trained.
+metadata), so it cannot drift from what was trained. A run written before checkpoints were
+safetensors (its `checkpoints/policy.pt` only) ships with `--allow-legacy-pickle`, which reads
+it with `torch.load(weights_only=True)` and writes DEST in the new format.
 """
 
 from __future__ import annotations
@@ -31,10 +34,10 @@ from switchvla.errors import ConfigError
 from switchvla.io_utils import atomic_path
 from switchvla.policies.checkpoint import (
     CHECKPOINT_DIR,
-    POLICY_FILE,
     CheckpointError,
     read_checkpoint,
     resolve_checkpoint,
+    save_checkpoint,
 )
 from switchvla.training.estimator_card import STATE_OBSERVATION
 
@@ -260,10 +263,10 @@ def training_overrides(config: dict) -> list[str]:
     ]
 
 
-def initial_steps(path: str) -> str:
+def initial_steps(path: str, allow_pickle: bool = False) -> str:
     """ " (its N steps)" for the checkpoint a run started from, where it is still readable."""
     try:
-        return f" (its {read_checkpoint(path).step} steps)"
+        return f" (its {read_checkpoint(path, allow_pickle=allow_pickle).step} steps)"
     except CheckpointError:
         return ""
 
@@ -295,7 +298,7 @@ def run_folder(path: str | Path) -> Path | None:
     return folder if (folder / "config.yaml").is_file() else None
 
 
-def reproduce_commands(run: Path) -> list[str]:
+def reproduce_commands(run: Path, allow_pickle: bool = False) -> list[str]:
     """The training commands from scratch to `run`: a run started with `train.init_from`
     is preceded by the commands of the run it started from (which writes to that path)."""
     chain: list[str] = []
@@ -305,15 +308,16 @@ def reproduce_commands(run: Path) -> list[str]:
     while folder is not None and folder.resolve() not in seen:
         seen.add(folder.resolve())
         config = OmegaConf.load(folder / "config.yaml")
-        command = training_command(config, read_checkpoint(folder).step)
+        step = read_checkpoint(folder, allow_pickle=allow_pickle).step
+        command = training_command(config, step)
         chain.insert(0, command + (f" train.run_dir={writes_to}" if writes_to else ""))
         init_from = config.train.get("init_from")
         folder = writes_to = run_folder(init_from) if init_from else None
     return chain
 
 
-def model_card(run: Path, dest_name: str) -> str:
-    checkpoint = read_checkpoint(run / CHECKPOINT_DIR / POLICY_FILE)
+def model_card(run: Path, dest_name: str, allow_pickle: bool = False) -> str:
+    checkpoint = read_checkpoint(run / CHECKPOINT_DIR, allow_pickle=allow_pickle)
     config = OmegaConf.load(run / "config.yaml")
     train, policy = config.train, config.policy
     metrics = last_metrics(run / "metrics.csv")
@@ -368,8 +372,12 @@ def model_card(run: Path, dest_name: str) -> str:
     )
     inference = ", ".join(f"{k} {v}" for k, v in checkpoint.inference.items())
     init_from = train.get("init_from")
-    start = f", initialised from `{init_from}`{initial_steps(init_from)}" if init_from else ""
-    commands = "\n".join(f"    {line}" for line in reproduce_commands(run))
+    start = (
+        f", initialised from `{init_from}`{initial_steps(init_from, allow_pickle)}"
+        if init_from
+        else ""
+    )
+    commands = "\n".join(f"    {line}" for line in reproduce_commands(run, allow_pickle))
     data = "; ".join(
         dataset_summary(d, c) for d, c in zip(datasets, collections, strict=True)
     ) or dataset_summary(None, Collection())
@@ -418,18 +426,23 @@ Use:
 """
 
 
-def ship(run: Path, dest: Path) -> Path:
-    source = run / CHECKPOINT_DIR / POLICY_FILE
-    if not source.is_file():
+def ship(run: Path, dest: Path, allow_pickle: bool = False) -> Path:
+    """Write DEST from RUN (see the module docstring); an old run's `policy.pt` is read only
+    with `allow_pickle`."""
+    source = run / CHECKPOINT_DIR
+    if not source.is_dir():
         raise FileNotFoundError(f"{source}: no policy checkpoint in run folder {run}")
     missing = [name for name in RUN_FILES if not (run / name).is_file()]
     if missing:
         raise FileNotFoundError(f"run folder {run} lacks {missing}")
-    card = model_card(run, dest.name)
+    checkpoint = read_checkpoint(source, allow_pickle=allow_pickle)
+    checkpoint.training = None
+    card = model_card(run, dest.name, allow_pickle)
     dest.mkdir(parents=True, exist_ok=True)
-    for name in (*RUN_FILES, f"{CHECKPOINT_DIR}/{POLICY_FILE}"):
-        with atomic_path(dest / Path(name).name) as tmp:
+    for name in RUN_FILES:
+        with atomic_path(dest / name) as tmp:
             shutil.copyfile(run / name, tmp)
+    save_checkpoint(dest, checkpoint)
     with atomic_path(dest / "MODEL_CARD.md") as tmp:
         Path(tmp).write_text(card)
     return dest
@@ -444,9 +457,14 @@ def main(argv: list[str]) -> int:
     )
     parser.add_argument("run", type=Path, help="a training run folder")
     parser.add_argument("dest", type=Path, help="e.g. checkpoints/workstation1")
+    parser.add_argument(
+        "--allow-legacy-pickle",
+        action="store_true",
+        help="read a run's old checkpoints/policy.pt (torch.load with weights_only=True)",
+    )
     args = parser.parse_args(argv)
     try:
-        dest = ship(args.run, args.dest)
+        dest = ship(args.run, args.dest, args.allow_legacy_pickle)
     except (FileNotFoundError, ValueError) as error:
         raise ConfigError(str(error)) from error
     print(f"wrote {dest} ({', '.join(sorted(p.name for p in dest.iterdir()))})")

@@ -14,10 +14,12 @@ GPU); the batch size is per process.
 
 The run folder (`train.run_dir`, default `<output_dir>/train/<scene>-<policy>-<preset>`) gets
 `config.yaml` (the resolved config), `metrics.csv` + `metrics.png` (held-out figures),
-`checkpoints/last.pt` (resume) and `checkpoints/policy.pt` (for `load_policy`), and the
-decoded-frame cache `cache/`. Every file is written atomically. Killed and rerun with the same
-command, training continues from the last checkpoint; the per-step random streams are derived
-from (seed, rank, step), so a resumed run draws what the uninterrupted one would have.
+`checkpoints/last.pt` (resume: a torch file this job writes and alone reads, with
+`weights_only=True`), `checkpoints/config.json` + `checkpoints/model.safetensors` (for
+`load_policy`, no pickle), and the decoded-frame cache `cache/`. Every file is written
+atomically. Killed and rerun with the same command, training continues from the last
+checkpoint; the per-step random streams are derived from (seed, rank, step), so a resumed run
+draws what the uninterrupted one would have.
 
 `train.init_from=CHECKPOINT` starts a new run from a policy checkpoint's (EMA) weights with a
 fresh optimizer and step 0, e.g. to train a finished run longer or to fine-tune it.
@@ -50,14 +52,15 @@ from switchvla.errors import ConfigError
 from switchvla.io_utils import atomic_path
 from switchvla.policies.checkpoint import (
     CHECKPOINT_DIR,
-    POLICY_FILE,
     RESUME_FILE,
     CheckpointError,
     PolicyCheckpoint,
     load_weights,
     read_checkpoint,
+    read_resume,
     resolve_checkpoint,
     save_checkpoint,
+    save_resume,
 )
 from switchvla.policies.switchvla.configuration_switchvla import SwitchVLAConfig, make_config
 from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel, count_parameters
@@ -410,7 +413,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     start_step, elapsed_before = 0, 0.0
     resume_file = checkpoints / RESUME_FILE
     if resume_file.is_file():
-        state = read_checkpoint(resume_file)
+        state = read_resume(resume_file)
         if state.training is None:
             raise CheckpointError(resume_file, "has no training state to resume from")
         load_weights(model, state.training["model"], resume_file)
@@ -464,8 +467,8 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
                 "elapsed_s": elapsed,
             },
         )
-        save_checkpoint(checkpoints / RESUME_FILE, policy, with_training=True)
-        save_checkpoint(checkpoints / POLICY_FILE, policy, with_training=False)
+        save_resume(checkpoints / RESUME_FILE, policy)
+        save_checkpoint(checkpoints, policy)
 
     autocast = torch.autocast(process.device.type, dtype=torch.bfloat16, enabled=settings.bf16)
     bar = tqdm(

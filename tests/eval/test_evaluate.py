@@ -81,13 +81,18 @@ def test_the_policy_identity_is_the_checkpoints_files_not_its_folder_name(tmp_pa
     first, second = tmp_path / "a", tmp_path / "b"
     for folder, content in ((first, b"weights"), (second, b"other weights")):
         folder.mkdir()
-        (folder / "policy.pt").write_bytes(content)
+        (folder / "config.json").write_text("{}")
+        (folder / "model.safetensors").write_bytes(content)
     assert policy_identity("scripted") == "scripted"
     assert policy_identity(str(first)) != policy_identity(str(second))
     before = policy_identity(str(first))
-    (first / "pose_estimator.pt").write_bytes(b"an estimator")  # attached: another policy
+    (first / "config.json").write_text('{"step": 1}')  # the config is part of the policy
     assert policy_identity(str(first)) != before
-    assert policy_identity(str(first / "policy.pt")) == policy_identity(str(first))
+    before = policy_identity(str(first))
+    (first / "pose_estimator.safetensors").write_bytes(b"an estimator")  # attached: another
+    (first / "pose_estimator.json").write_text("{}")
+    assert policy_identity(str(first)) != before
+    assert policy_identity(str(first / "model.safetensors")) == policy_identity(str(first))
 
 
 @pytest.mark.parametrize(

@@ -74,7 +74,7 @@ def test_the_shipped_checkpoint_starts_its_task_safely(scene):
     first_second = [BEHAVIORS[step.behavior] for step in trial.log[:15]]
     assert first_second.count("forward") >= 12, first_second
     assert after < before - 0.05, (before, after)  # moved at least 5 cm towards its object
-    if (shipped / "pose_estimator.pt").is_file():  # it reads the poses off its cameras
+    if (shipped / "pose_estimator.safetensors").is_file():  # it reads the poses off its cameras
         errors = [s.target_estimate_error_m for s in trial.log if s.target_estimate_error_m]
         assert len(errors) == len(trial.log)
         assert np.median(np.linalg.norm(errors, axis=1)) < 0.03  # within 3 cm, mostly

@@ -68,7 +68,7 @@ def test_bad_arguments_are_refused(tmp_path, capsys):
             ]
         )
     assert refused.value.code == 2 and "--radius must be > 0" in capsys.readouterr().err
-    with pytest.raises(SystemExit, match="cannot read the pose estimator"):
+    with pytest.raises(SystemExit, match=r"none\.pt: no such file"):
         main(
             [
                 "--scene",

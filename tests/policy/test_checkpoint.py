@@ -3,6 +3,8 @@ checkpoint fails with an error naming the file and what is wrong."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -13,6 +15,7 @@ from switchvla.policies.checkpoint import (
     PolicyCheckpoint,
     read_checkpoint,
     save_checkpoint,
+    save_resume,
 )
 from switchvla.policies.common.normalization import NormStats
 from switchvla.policies.loading import build_model, camera_overrides, load_policy
@@ -68,8 +71,8 @@ def observation(app_config, seed: int = 0) -> Observation:
 
 def test_round_trip_gives_identical_outputs(tmp_path, tiny_config, encoder, app_config):
     checkpoint, model = make_checkpoint(tiny_config, app_config)
-    path = tmp_path / "policy.pt"
-    save_checkpoint(path, checkpoint, with_training=False)
+    path = save_checkpoint(tmp_path, checkpoint)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["config.json", "model.safetensors"]
     loaded = read_checkpoint(path)
     assert loaded.step == 7 and loaded.tasks == checkpoint.tasks
     np.testing.assert_allclose(loaded.stats["action"].std, checkpoint.stats["action"].std)
@@ -82,7 +85,7 @@ def test_round_trip_gives_identical_outputs(tmp_path, tiny_config, encoder, app_
 
     # The policies loaded by the evaluation's entry point act identically too.
     policy_a = load_policy(tmp_path, app_config, device="cpu")
-    policy_b = load_policy(path, app_config, device="cpu")
+    policy_b = load_policy(tmp_path / "model.safetensors", app_config, device="cpu")
     assert policy_a.policy.settings.replan_every == 2
     obs = observation(app_config)
     for _ in range(3):
@@ -94,19 +97,34 @@ def test_round_trip_gives_identical_outputs(tmp_path, tiny_config, encoder, app_
 
 def test_corrupt_file_names_the_file(tmp_path, tiny_config, app_config):
     checkpoint, _ = make_checkpoint(tiny_config, app_config)
-    path = tmp_path / "policy.pt"
-    save_checkpoint(path, checkpoint, with_training=False)
-    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    with pytest.raises(CheckpointError, match=r"policy\.pt: unreadable or corrupt"):
-        load_policy(path, app_config)
+    config = save_checkpoint(tmp_path, checkpoint)
+    weights = tmp_path / "model.safetensors"
+    whole = weights.read_bytes()
+    weights.write_bytes(whole[: len(whole) // 2])
+    with pytest.raises(CheckpointError, match=r"model\.safetensors: unreadable or corrupt"):
+        load_policy(tmp_path, app_config)
+    weights.unlink()
+    with pytest.raises(CheckpointError, match=r"model\.safetensors: missing"):
+        read_checkpoint(tmp_path)
+    weights.write_bytes(whole)
+    text = config.read_text()
+    config.write_text(text[: len(text) // 2])
+    with pytest.raises(CheckpointError, match=r"config\.json: unreadable or corrupt"):
+        read_checkpoint(tmp_path)
+    config.write_text(json.dumps({"format": "switchvla-policy"}))
+    with pytest.raises(CheckpointError, match=r"config\.json: not a SwitchVLA checkpoint: lacks"):
+        read_checkpoint(tmp_path)
     (tmp_path / "other.pt").write_text("not a checkpoint")
-    with pytest.raises(CheckpointError, match=r"other\.pt"):
-        read_checkpoint(tmp_path / "other.pt")
+    with pytest.raises(CheckpointError, match=r"other\.pt: unreadable or corrupt"):
+        read_checkpoint(tmp_path / "other.pt", allow_pickle=True)
     torch.save({"weights": {}}, tmp_path / "dict.pt")
     with pytest.raises(CheckpointError, match=r"dict\.pt: not a SwitchVLA checkpoint: lacks"):
-        read_checkpoint(tmp_path / "dict.pt")
+        read_checkpoint(tmp_path / "dict.pt", allow_pickle=True)
     with pytest.raises(CheckpointError, match="no such checkpoint"):
         read_checkpoint(tmp_path / "missing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(CheckpointError, match=r"empty: no config\.json \+ model\.safetensors"):
+        read_checkpoint(tmp_path / "empty")
 
 
 def test_weights_of_another_config_name_the_mismatched_parameters(
@@ -114,10 +132,9 @@ def test_weights_of_another_config_name_the_mismatched_parameters(
 ):
     checkpoint, _ = make_checkpoint(tiny_config, app_config)
     checkpoint.model_config = tiny_config.with_overrides(use_contact=False, use_behavior=False)
-    path = tmp_path / "policy.pt"
-    save_checkpoint(path, checkpoint, with_training=False)
+    path = save_checkpoint(tmp_path, checkpoint)
     with pytest.raises(CheckpointError) as error:
-        load_policy(path, app_config)
+        load_policy(tmp_path, app_config)
     message = str(error.value)
     assert message.startswith(f"{path}: weights do not fit the model config")
     assert "unexpected [condition_head" in message and "contact_embed" in message
@@ -128,9 +145,9 @@ def test_checkpoint_of_another_scene_or_task_list(tmp_path, tiny_config, app_con
     checkpoint, _ = make_checkpoint(tiny_config, app_config)
     checkpoint.scene = "workstation2"
     checkpoint.tasks = TaskTable(["lemon_to_plate"], ["pick up lemon place on plate"])
-    save_checkpoint(tmp_path / "policy.pt", checkpoint, with_training=False)
+    save_checkpoint(tmp_path, checkpoint)
     with pytest.raises(CheckpointError, match=r"scene 'workstation2'.*tasks"):
-        load_policy(tmp_path / "policy.pt", app_config)
+        load_policy(tmp_path, app_config)
 
 
 def test_the_wrist_mount_travels_with_the_checkpoint_into_the_config(
@@ -139,14 +156,12 @@ def test_the_wrist_mount_travels_with_the_checkpoint_into_the_config(
     """The sim renders the wrist cameras as the policy was trained on, unless the user says
     otherwise for a field; a checkpoint that records no mount brings no override."""
     checkpoint, _ = make_checkpoint(tiny_config, app_config)
-    file = tmp_path / "legacy.pt"
-    save_checkpoint(file, checkpoint, with_training=False)
+    file = save_checkpoint(tmp_path / "unrecorded", checkpoint)
     assert read_checkpoint(file).wrist_camera is None
     assert camera_overrides(file) == []
 
     checkpoint.wrist_camera = WRIST_CAMERA
-    file = tmp_path / "policy.pt"
-    save_checkpoint(file, checkpoint, with_training=False)
+    file = save_checkpoint(tmp_path / "recorded", checkpoint)
     assert read_checkpoint(file).wrist_camera == WRIST_CAMERA
     brought = load_config(["scene=workstation1", *camera_overrides(file)])
     assert brought.robot.wrist_camera.to_dict() == WRIST_CAMERA
@@ -163,11 +178,15 @@ def test_the_wrist_mount_travels_with_the_checkpoint_into_the_config(
         load_policy(file, app_config)  # loads, and says that the views differ
     assert "the config renders" in caplog.text
 
-    payload = torch.load(file, weights_only=True)
+    payload = json.loads(file.read_text())
     payload["wrist_camera"] = {"body": "panda_hand", "xyz": [0.0, 0.0]}
-    torch.save(payload, tmp_path / "bad.pt")
-    with pytest.raises(CheckpointError, match=r"bad wrist_camera .*'rpy'"):
-        read_checkpoint(tmp_path / "bad.pt")
+    file.write_text(json.dumps(payload))
+    with pytest.raises(CheckpointError, match=r"config\.json: bad wrist_camera .*'rpy'"):
+        read_checkpoint(file)
+    checkpoint.wrist_camera = payload["wrist_camera"]
+    save_resume(tmp_path / "policy.pt", checkpoint)  # the old file format holds it the same
+    with pytest.raises(CheckpointError, match=r"policy\.pt: bad wrist_camera .*'rpy'"):
+        read_checkpoint(tmp_path / "policy.pt", allow_pickle=True)
 
 
 def test_the_top_camera_of_the_evaluated_scene_travels_with_the_checkpoint(
@@ -177,8 +196,7 @@ def test_the_top_camera_of_the_evaluated_scene_travels_with_the_checkpoint(
     the scene asked for (the only one's by default) and nothing for a scene it lacks."""
     checkpoint, _ = make_checkpoint(tiny_config, app_config)
     checkpoint.top_cameras = {"workstation1": TOP_CAMERA}
-    file = tmp_path / "policy.pt"
-    save_checkpoint(file, checkpoint, with_training=False)
+    file = save_checkpoint(tmp_path, checkpoint)
     assert read_checkpoint(file).top_cameras == {"workstation1": TOP_CAMERA}
     for scene in ("workstation1", None):
         config = load_config(["scene=workstation1", *camera_overrides(file, scene=scene)])
@@ -192,8 +210,8 @@ def test_the_top_camera_of_the_evaluated_scene_travels_with_the_checkpoint(
         load_policy(file, app_config)  # the default view: loads, and says so
     assert "scene.top_camera" in caplog.text and "the config renders" in caplog.text
 
-    payload = torch.load(file, weights_only=True)
+    payload = json.loads(file.read_text())
     payload["top_cameras"] = {"workstation1": {"xyz": [0, 0, 1], "lookat": [1, 0, 0], "fovy": 0}}
-    torch.save(payload, tmp_path / "bad.pt")
+    file.write_text(json.dumps(payload))
     with pytest.raises(CheckpointError, match=r"bad top_cameras .*fovy 0.0 must lie in"):
-        read_checkpoint(tmp_path / "bad.pt")
+        read_checkpoint(file)

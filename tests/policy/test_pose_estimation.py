@@ -49,7 +49,7 @@ def test_training_reports_each_objects_error_in_cm(estimator):
     assert set(final.report["objects"]) == {"lemon", "plate"}
     for row in final.report["objects"].values():
         assert math.isfinite(row["position_rmse_cm"]) and row["spread_rmse_cm"] >= 0.0
-    resume = EstimatorCheckpoint.load(estimator / RESUME_FILE)
+    resume = EstimatorCheckpoint.load_resume(estimator / RESUME_FILE)
     assert resume.step == 3 and resume.training is not None  # written at step 2, then 3
 
 
@@ -212,7 +212,7 @@ def test_a_fine_tune_starts_from_an_estimator_with_its_normalisation(
     first, second = [line.strip() for line in card.splitlines() if " train --dataset" in line]
     assert f"--out OUT0 --steps {initial.step} --batch-size 4" in first  # the chain
     assert "--out OUT --steps 1 --batch-size 4 --lr 1e-12" in second
-    assert second.endswith("--init-from OUT0/pose_estimator.pt")
+    assert second.endswith("--init-from OUT0/pose_estimator.safetensors")
     del tuned.provenance["initial_command"]  # an estimator trained before it was recorded
     card = estimator_card(tuned, tmp_path / "p" / "policy.pt", tmp_path / "c")
     assert f"--init-from {estimator / ESTIMATOR_FILE}" in card and "history keeps it" in card

@@ -18,7 +18,7 @@ from omegaconf import OmegaConf
 
 from switchvla.config import compose_config
 from switchvla.data.lerobot_reader import DatasetReader
-from switchvla.policies.checkpoint import read_checkpoint
+from switchvla.policies.checkpoint import read_checkpoint, read_resume
 from switchvla.training.trainer import TrainSettings, learning_rate, main, prepare_overrides
 from tests.policy.helpers import TOP_CAMERA, WRIST_CAMERA
 
@@ -119,14 +119,16 @@ def test_run_writes_its_outputs_and_resumes_exactly(dataset_dir, tmp_path, capsy
         "metrics.csv",
         "metrics.png",
         "checkpoints/last.pt",
-        "checkpoints/policy.pt",
+        "checkpoints/config.json",
+        "checkpoints/model.safetensors",
     ):
         assert (resumed / name).is_file(), name
-    assert read_checkpoint(resumed / "checkpoints" / "last.pt").step == 4
+    assert read_resume(resumed / "checkpoints" / "last.pt").step == 4
+    assert read_checkpoint(resumed).step == 4
     main(command(dataset_dir, resumed, 6))  # the rerun continues at step 4
     main(command(dataset_dir, straight, 6))
-    a = read_checkpoint(resumed / "checkpoints" / "last.pt")
-    b = read_checkpoint(straight / "checkpoints" / "last.pt")
+    a = read_resume(resumed / "checkpoints" / "last.pt")
+    b = read_resume(straight / "checkpoints" / "last.pt")
     assert a.step == b.step == 6
     for name, value in b.weights.items():
         torch.testing.assert_close(a.weights[name], value, msg=name)
@@ -156,7 +158,7 @@ def test_init_from_starts_at_a_checkpoints_weights(dataset_dir, tmp_path, capsys
     assert source.model_config.absolute_action_dims == []
     # lr 0: the new run's steps leave the loaded weights exactly as they were
     main(command(dataset_dir, longer, 2, f"train.init_from={first}", "train.lr=0.0"))
-    started = read_checkpoint(longer / "checkpoints" / "last.pt")
+    started = read_resume(longer / "checkpoints" / "last.pt")
     assert started.step == 2
     for name, value in source.weights.items():
         torch.testing.assert_close(started.weights[name], value, msg=name)
@@ -265,12 +267,13 @@ def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
     dest = ship(run, tmp_path / "checkpoints" / "demo")
     assert sorted(p.name for p in dest.iterdir()) == [
         "MODEL_CARD.md",
+        "config.json",
         "config.yaml",
         "metrics.csv",
         "metrics.png",
-        "policy.pt",
+        "model.safetensors",
     ]
-    shipped = read_checkpoint(dest / "policy.pt")
+    shipped = read_checkpoint(dest / "model.safetensors")
     assert shipped.step == 2
     assert shipped.wrist_camera == DatasetReader(dataset_dir).spec.wrist_camera == WRIST_CAMERA
     card = (dest / "MODEL_CARD.md").read_text()

@@ -1,4 +1,9 @@
-"""The pose estimator's file: `pose_estimator.pt` (weights_only torch dict) beside a policy."""
+"""The pose estimator's files beside a policy: `pose_estimator.safetensors` (its weights) and
+`pose_estimator.json` (config, normalisation stats, provenance, held-out report), read without
+unpickling (`checkpoint_files`). The old single-file `pose_estimator.pt` loads only with
+`allow_pickle=True`. `estimator_last.pt`, the resume file of `switchvla.training.estimator
+train` (optimizer and rng state), stays a torch dict: the trainer writes it on this machine and
+alone reads it back, with `torch.load(weights_only=True)`."""
 
 from __future__ import annotations
 
@@ -9,11 +14,19 @@ from typing import Any
 import torch
 
 from switchvla.io_utils import atomic_path
+from switchvla.policies.checkpoint_files import (
+    CheckpointError,
+    read_legacy,
+    read_tensors_and_json,
+    write_tensors_and_json,
+)
 from switchvla.policies.common.normalization import NormStats
 from switchvla.policies.pose_estimator.configuration_pose_estimator import PoseEstimatorConfig
 from switchvla.policies.pose_estimator.modeling_pose_estimator import PoseEstimator
 
-ESTIMATOR_FILE = "pose_estimator.pt"
+ESTIMATOR_FILE = "pose_estimator.safetensors"
+ESTIMATOR_CONFIG = "pose_estimator.json"
+LEGACY_FILE = "pose_estimator.pt"
 RESUME_FILE = "estimator_last.pt"
 FORMAT = "switchvla-pose-estimator"
 
@@ -30,41 +43,68 @@ class EstimatorCheckpoint:
     report: dict[str, Any] = field(default_factory=dict)  # held-out errors at `step`
     training: dict[str, Any] | None = None  # optimizer and rng (estimator_last.pt only)
 
-    def save(self, path: str | Path) -> None:
-        payload = {
+    def payload(self) -> dict[str, Any]:
+        """Everything but the weights and the training state: what the JSON file holds."""
+        return {
             "format": FORMAT,
             "config": self.config.to_dict(),
-            "weights": {k: v.detach().cpu() for k, v in self.weights.items()},
             "state_stats": self.state_stats.to_dict(),
             "pose_stats": self.pose_stats.to_dict(),
             "step": int(self.step),
             "provenance": self.provenance,
             "report": self.report,
         }
+
+    def save(self, path: str | Path) -> Path:
+        """`pose_estimator.safetensors` + `pose_estimator.json` at `path` (the weights file
+        or its folder), each atomically; returns the weights file."""
+        weights = estimator_weights(Path(path))
+        write_tensors_and_json(weights, weights.with_suffix(".json"), self.weights, self.payload())
+        return weights
+
+    def save_resume(self, path: str | Path) -> None:
+        """The trainer's resume file, training state included (a torch dict)."""
+        weights = {k: v.detach().cpu() for k, v in self.weights.items()}
+        payload = self.payload() | {"weights": weights}
         if self.training is not None:
             payload["training"] = self.training
         with atomic_path(path) as tmp:
             torch.save(payload, tmp)
 
     @staticmethod
-    def load(path: str | Path) -> EstimatorCheckpoint:
+    def load(path: str | Path, *, allow_pickle: bool = False) -> EstimatorCheckpoint:
+        """The estimator at `path` (its `.safetensors` or `.json` file, or their folder); an
+        old `.pt` file only with `allow_pickle` (and then `weights_only=True`)."""
         path = Path(path)
-        try:
-            raw = torch.load(path, map_location="cpu", weights_only=True)
-        except (OSError, RuntimeError, EOFError) as error:
-            raise ValueError(f"{path}: cannot read the pose estimator ({error})") from None
+        if path.suffix == ".pt":
+            return EstimatorCheckpoint._parse(path, read_legacy(path, allow_pickle=allow_pickle))
+        weights = estimator_weights(path)
+        tensors, raw = read_tensors_and_json(weights, weights.with_suffix(".json"))
+        return EstimatorCheckpoint._parse(weights, raw | {"weights": tensors})
+
+    @staticmethod
+    def load_resume(path: str | Path) -> EstimatorCheckpoint:
+        """The trainer's own `estimator_last.pt` (`weights_only=True`)."""
+        path = Path(path)
+        return EstimatorCheckpoint._parse(path, read_legacy(path, allow_pickle=True))
+
+    @staticmethod
+    def _parse(file: Path, raw: Any) -> EstimatorCheckpoint:
         if not isinstance(raw, dict) or raw.get("format") != FORMAT:
-            raise ValueError(f"{path}: not a pose estimator file (format {FORMAT!r} expected)")
-        return EstimatorCheckpoint(
-            config=PoseEstimatorConfig.from_dict(raw["config"]),
-            weights=raw["weights"],
-            state_stats=NormStats.from_dict(raw["state_stats"]),
-            pose_stats=NormStats.from_dict(raw["pose_stats"]),
-            step=int(raw["step"]),
-            provenance=dict(raw.get("provenance") or {}),
-            report=dict(raw.get("report") or {}),
-            training=raw.get("training"),
-        )
+            raise CheckpointError(file, f"not a pose estimator file (format {FORMAT!r} expected)")
+        try:
+            return EstimatorCheckpoint(
+                config=PoseEstimatorConfig.from_dict(raw["config"]),
+                weights=raw["weights"],
+                state_stats=NormStats.from_dict(raw["state_stats"]),
+                pose_stats=NormStats.from_dict(raw["pose_stats"]),
+                step=int(raw["step"]),
+                provenance=dict(raw.get("provenance") or {}),
+                report=dict(raw.get("report") or {}),
+                training=raw.get("training"),
+            )
+        except (KeyError, TypeError, ValueError) as error:
+            raise CheckpointError(file, f"bad pose estimator ({error})") from None
 
     def build(self) -> PoseEstimator:
         model = PoseEstimator(self.config)
@@ -72,7 +112,23 @@ class EstimatorCheckpoint:
         return model.eval()
 
 
+def estimator_weights(path: Path) -> Path:
+    """The weights file an estimator path names: itself, its `.json`'s, or a folder's."""
+    if path.suffix == ".json":
+        return path.with_suffix(".safetensors")
+    return path if path.suffix == ".safetensors" else path / ESTIMATOR_FILE
+
+
 def estimator_beside(policy_file: Path) -> Path | None:
-    """The pose estimator attached to a policy checkpoint file, if any."""
-    candidate = Path(policy_file).parent / ESTIMATOR_FILE
-    return candidate if candidate.is_file() else None
+    """The pose estimator attached to a policy checkpoint (its weights file, else an old
+    `pose_estimator.pt`, which `load` refuses without opt-in), if any."""
+    folder = Path(policy_file).parent
+    for name in (ESTIMATOR_FILE, ESTIMATOR_CONFIG, LEGACY_FILE):
+        if (folder / name).is_file():
+            return folder / (LEGACY_FILE if name == LEGACY_FILE else ESTIMATOR_FILE)
+    return None
+
+
+def estimator_files(found: Path) -> list[Path]:
+    """The files of the estimator `estimator_beside` found."""
+    return [found] if found.suffix == ".pt" else [found, found.with_suffix(".json")]
