@@ -28,9 +28,8 @@ from typing import Any
 
 import torch
 
-from robots.description import CameraMount
 from robots.pinocchio_model import RobotKinematics
-from switchvla.config import AppConfig, override_key
+from switchvla.config import AppConfig
 from switchvla.policies.checkpoint import (
     CheckpointError,
     PolicyCheckpoint,
@@ -46,6 +45,7 @@ from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
     estimator_files,
 )
 from switchvla.policies.pose_estimator.processor_pose_estimator import PoseReader
+from switchvla.policies.recorded_views import TOP_CAMERA_KEY, WRIST_CAMERA_KEY, views_as_overrides
 from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel
 from switchvla.policies.switchvla.policy_switchvla import InferenceSettings, SwitchVLAPolicy
 from switchvla.runtime.additions import Addition, ComposedPolicy
@@ -57,11 +57,8 @@ from switchvla.runtime.resting_filter import (
     filtered_objects,
     picked_objects,
 )
-from switchvla.sim.scene_config import CameraConfig
 
 log = logging.getLogger(__name__)
-WRIST_CAMERA_KEY = "robot.wrist_camera"
-TOP_CAMERA_KEY = "scene.top_camera"
 
 
 def camera_overrides(
@@ -75,27 +72,8 @@ def camera_overrides(
     checkpoint = read_checkpoint(file, allow_pickle=opted_in(overrides))
     if scene is None and len(checkpoint.scenes) == 1:
         scene = checkpoint.scenes[0]
-    recorded: list[tuple[str, dict[str, Any], list[str]]] = []
-    if checkpoint.wrist_camera is not None:
-        mount = checkpoint.wrist_camera
-        recorded.append((WRIST_CAMERA_KEY, mount, CameraMount.from_dict(mount).overrides()))
     top = checkpoint.top_cameras.get(scene or "")
-    if top is not None:
-        recorded.append((TOP_CAMERA_KEY, top, CameraConfig.from_dict(top).overrides()))
-    own = {override_key(item) for item in overrides}
-    chosen: list[str] = []
-    for key, camera, items in recorded:
-        chosen += [item for item in items if override_key(item) not in own]
-        kept = sorted(k for k in own if k.startswith(key + "."))
-        if kept:
-            log.warning(
-                "%s was trained with %s %s; rendering with your %s instead",
-                file,
-                key,
-                camera,
-                kept,
-            )
-    return chosen
+    return views_as_overrides(file, checkpoint.wrist_camera, top, overrides)
 
 
 def policy_files(path: str | Path) -> list[Path]:

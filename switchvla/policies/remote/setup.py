@@ -4,17 +4,10 @@ tasks, command layout and cameras are checked against the evaluation's config.""
 
 from __future__ import annotations
 
-import logging
-
-from robots.description import CameraMount
-from switchvla.config import AppConfig, override_key
+from switchvla.config import AppConfig
+from switchvla.policies.recorded_views import views_as_overrides
 from switchvla.policies.remote.client import served_metadata
 from switchvla.policies.remote.protocol import RemotePolicyError, ServedMetadata
-from switchvla.sim.scene_config import CameraConfig
-
-log = logging.getLogger(__name__)
-WRIST_CAMERA_KEY = "robot.wrist_camera"
-TOP_CAMERA_KEY = "scene.top_camera"
 
 
 def served_overrides(spec: str, overrides: list[str] | tuple[str, ...], scene: str) -> list[str]:
@@ -25,23 +18,7 @@ def served_overrides(spec: str, overrides: list[str] | tuple[str, ...], scene: s
         raise RemotePolicyError(
             f"{spec} serves {metadata.policy} on scenes {metadata.scenes}, not {scene!r}"
         )
-    recorded = []
-    if metadata.wrist_camera is not None:
-        mount = metadata.wrist_camera
-        recorded.append((WRIST_CAMERA_KEY, mount, CameraMount.from_dict(mount).overrides()))
-    if metadata.top_camera is not None:
-        top = metadata.top_camera
-        recorded.append((TOP_CAMERA_KEY, top, CameraConfig.from_dict(top).overrides()))
-    own = {override_key(item) for item in overrides}
-    chosen: list[str] = []
-    for key, camera, items in recorded:
-        chosen += [item for item in items if override_key(item) not in own]
-        kept = sorted(k for k in own if k.startswith(key + "."))
-        if kept:
-            log.warning(
-                "%s was trained with %s %s; rendering with your %s instead", spec, key, camera, kept
-            )
-    return chosen
+    return views_as_overrides(spec, metadata.wrist_camera, metadata.top_camera, overrides)
 
 
 def check_served(metadata: ServedMetadata, config: AppConfig, spec: str) -> None:
