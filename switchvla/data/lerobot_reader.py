@@ -26,16 +26,16 @@ from switchvla.data.entry import read_table
 from switchvla.data.episode import EpisodeRecord
 from switchvla.data.errors import DatasetError
 from switchvla.data.frames import column_array, split_object_poses
+from switchvla.data.info_spec import spec_from_info
 from switchvla.data.layout import (
     CODEBASE_VERSION,
     EPISODES_PATH,
     INFO_PATH,
     SWITCHVLA_PATH,
     TASKS_PATH,
-    data_file,
-    video_file,
 )
 from switchvla.data.lerobot_writer import LABEL_SOURCE_EXTRA, SIM_LABELS_EXTRA
+from switchvla.data.locate import EpisodeLocation, locate
 from switchvla.data.spec import DatasetSpec
 from switchvla.data.video_io import decode_video
 
@@ -51,7 +51,15 @@ ARRAY_COLUMNS = (
     "frame_index",
     "index",
 )
-EPISODE_COLUMNS = ("episode_index", "tasks", "length", "dataset_from_index", "dataset_to_index")
+EPISODE_COLUMNS = (
+    "episode_index",
+    "tasks",
+    "length",
+    "dataset_from_index",
+    "dataset_to_index",
+    "data/chunk_index",
+    "data/file_index",
+)
 
 
 @dataclass(frozen=True)
@@ -64,7 +72,7 @@ class EpisodeInfo:
     scene: str
     success: bool
     length: int
-    from_index: int  # first frame in the dataset-wide `index`
+    from_index: int  # first frame in the reader's frame order (`arrays`, `episode_bounds`)
     to_index: int  # one past the last
     extras: dict[str, Any]
     contact_label: dict[str, Any]  # which labeler produced `contact_state`
@@ -94,7 +102,13 @@ class FrameArrays:
 
 
 class DatasetReader:
-    """A LeRobotDataset-like view of one dataset folder (episodes committed to meta/info.json)."""
+    """A LeRobotDataset-like view of one dataset folder (episodes committed to meta/info.json).
+
+    Episodes are numbered 0..E-1 in the episodes table's order and their frames laid end to
+    end, whatever indices and files LeRobot's edits left them with (`locations` keeps those).
+    `meta/switchvla.json` is optional: without it the layout comes from `meta/info.json` and
+    what only it records (home poses, camera views) raises `DatasetError` when asked for.
+    """
 
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
@@ -104,16 +118,54 @@ class DatasetReader:
             raise DatasetError(
                 self.root / INFO_PATH, f"codebase_version {version!r}, expected v3.0"
             )
-        sidecar = _read_json(self.root / SWITCHVLA_PATH)
-        try:
-            self.spec = DatasetSpec.from_dict(sidecar["spec"])
-        except (KeyError, TypeError, ValueError) as error:
-            raise DatasetError(self.root / SWITCHVLA_PATH, f"bad dataset spec ({error})") from None
-        self.home_poses = {
-            k: np.asarray(v, dtype=float) for k, v in sidecar.get("home_poses", {}).items()
-        }
+        self._sidecar: dict[str, Any] | None = None
+        if (self.root / SWITCHVLA_PATH).exists():
+            self._sidecar = _read_json(self.root / SWITCHVLA_PATH)
+            try:
+                self.spec = DatasetSpec.from_dict(self._sidecar["spec"])
+            except (KeyError, TypeError, ValueError) as error:
+                raise DatasetError(
+                    self.root / SWITCHVLA_PATH, f"bad dataset spec ({error})"
+                ) from None
+        else:
+            self.spec = spec_from_info(self.info)
         self.tasks = self._read_tasks(int(self.info.get("total_tasks", 0)))
+        self.locations: list[EpisodeLocation] = []
         self.episodes = self._read_episodes(int(self.info.get("total_episodes", 0)))
+        self._file_cache: tuple[tuple[Path, tuple[str, ...] | None], pa.Table] | None = None
+
+    # --- the project's own metadata -------------------------------------------------------------
+    @property
+    def has_project_meta(self) -> bool:
+        return self._sidecar is not None
+
+    def project_meta(self, what: str) -> dict[str, Any]:
+        """`meta/switchvla.json`, or a DatasetError saying which feature needs it."""
+        if self._sidecar is None:
+            raise DatasetError(
+                self.root / SWITCHVLA_PATH,
+                f"file missing: {what} are recorded only there (a dataset written or edited by "
+                "LeRobot lacks it)",
+            )
+        return self._sidecar
+
+    @cached_property
+    def home_poses(self) -> dict[str, np.ndarray]:
+        """Task -> stored home pose (what `DatasetWriter.write_home_poses` recorded)."""
+        stored = self.project_meta("home poses").get("home_poses", {})
+        return {k: np.asarray(v, dtype=float) for k, v in stored.items()}
+
+    @property
+    def wrist_camera(self) -> dict[str, Any] | None:
+        """The wrist cameras' mount the images were rendered with (None: not recorded)."""
+        self.project_meta("camera views (wrist camera mount)")
+        return self.spec.wrist_camera
+
+    @property
+    def top_camera(self) -> dict[str, Any] | None:
+        """The top camera the images were rendered with (None: not recorded)."""
+        self.project_meta("camera views (top camera)")
+        return self.spec.top_camera
 
     # --- metadata -----------------------------------------------------------------------------
     @property
@@ -151,12 +203,37 @@ class DatasetReader:
 
     # --- frames -------------------------------------------------------------------------------
     def episode_table(self, index: int, columns: list[str] | None = None) -> pa.Table:
-        episode = self.episodes[index]
-        path = data_file(self.root, index, self.spec.chunks_size)
-        table = read_table(path, columns)
+        """Episode `index`'s rows: those of its data file carrying its stored episode_index."""
+        episode, where = self.episodes[index], self.locations[index]
+        table = self._file_table(where.data_path, columns)
+        if "episode_index" not in table.column_names:
+            raise DatasetError(where.data_path, "data file has no episode_index column")
+        stored = table.column("episode_index").to_numpy()
+        if len(stored) and (stored[0] != where.stored_index or stored[-1] != where.stored_index):
+            rows = np.flatnonzero(stored == where.stored_index)
+            if len(rows) == 0 or rows[-1] - rows[0] + 1 != len(rows):
+                raise DatasetError(
+                    where.data_path,
+                    f"rows of episode {where.stored_index} are {len(rows)}, not one run",
+                )
+            table = table.slice(int(rows[0]), len(rows))
+        if columns is not None and "episode_index" not in columns:
+            table = table.drop_columns(["episode_index"])
         if table.num_rows != episode.length:
-            raise DatasetError(path, f"{table.num_rows} rows, meta says {episode.length} frames")
+            raise DatasetError(
+                where.data_path, f"{table.num_rows} rows, meta says {episode.length} frames"
+            )
         return table
+
+    def _file_table(self, path: Path, columns: list[str] | None) -> pa.Table:
+        """A data file's columns (with episode_index), the last one read kept: episodes
+        sharing a file are read in a row."""
+        wanted = None if columns is None else tuple(dict.fromkeys([*columns, "episode_index"]))
+        key = (path, wanted)
+        if self._file_cache is None or self._file_cache[0] != key:
+            table = read_table(path, None if wanted is None else list(wanted))
+            self._file_cache = (key, table)
+        return self._file_cache[1]
 
     @cached_property
     def arrays(self) -> FrameArrays:
@@ -169,6 +246,9 @@ class DatasetReader:
             table = self.episode_table(episode.index, columns)
             for column in columns:
                 parts[column].append(column_array(table, column))
+            if self.locations[episode.index].stored_index != episode.index:  # renumbered
+                parts["episode_index"][-1] = np.full_like(parts["episode_index"][-1], episode.index)
+        self._file_cache = None
         n_joints, n_arms = len(self.spec.joint_names), len(self.spec.arm_names)
         empty = {
             "observation.state": np.zeros((0, n_joints), np.float32),
@@ -224,8 +304,24 @@ class DatasetReader:
         """(T, H, W, 3) uint8 frames of one camera of one episode (decoded now)."""
         if camera not in self.spec.cameras:
             raise ValueError(f"unknown camera {camera!r}; valid: {list(self.spec.cameras)}")
-        path = video_file(self.root, camera, index, self.spec.chunks_size)
-        return decode_video(path, self.episodes[index].length, (*self.spec.image_size, 3))
+        segment = self.locations[index].videos[camera]
+        return decode_video(
+            segment.path,
+            self.episodes[index].length,
+            (*self.spec.image_size, 3),
+            segment.first_frame,
+            whole_file=segment.path not in self._shared_videos,
+        )
+
+    @cached_property
+    def _shared_videos(self) -> set[Path]:
+        """Video files holding more than one episode's segment."""
+        seen: set[Path] = set()
+        shared: set[Path] = set()
+        for location in self.locations:
+            for segment in location.videos.values():
+                (shared if segment.path in seen else seen).add(segment.path)
+        return shared
 
     def load_episode(
         self, index: int, cameras: tuple[str, ...] | list[str] | None = None
@@ -266,30 +362,49 @@ class DatasetReader:
         )
 
     # --- opening ------------------------------------------------------------------------------
+    def _episode_rows(self) -> tuple[Path, list[dict[str, Any]]]:
+        """Every row of `meta/episodes/` (LeRobot may split it over several files), in order."""
+        paths = sorted((self.root / "meta/episodes").glob("chunk-*/file-*.parquet"))
+        rows: list[dict[str, Any]] = []
+        for path in paths or [self.root / EPISODES_PATH]:
+            table = read_table(path)
+            missing = [c for c in EPISODE_COLUMNS if c not in table.column_names]
+            if missing:
+                raise DatasetError(path, f"episodes metadata lacks columns {missing}")
+            rows.extend(table.to_pylist())
+        return (paths[0] if len(paths) == 1 else self.root / "meta/episodes"), rows
+
     def _read_episodes(self, total: int) -> list[EpisodeInfo]:
         if total == 0:
             return []
-        path = self.root / EPISODES_PATH
-        table = read_table(path)
-        missing = [c for c in EPISODE_COLUMNS if c not in table.column_names]
-        if missing:
-            raise DatasetError(path, f"episodes metadata lacks columns {missing}")
-        if table.num_rows < total:
+        path, all_rows = self._episode_rows()
+        if len(all_rows) < total:
             raise DatasetError(
                 path,
-                f"{table.num_rows} episodes, info.json says {total}: reopen with DatasetWriter",
+                f"{len(all_rows)} episodes, info.json says {total}: reopen with DatasetWriter",
             )
-        rows = table.slice(0, total).to_pylist()  # rows past `total` are not committed yet
+        rows = all_rows[:total]  # rows past `total` are not committed yet
         episodes = []
         for i, row in enumerate(rows):
             frames_so_far = episodes[-1].to_index if episodes else 0
-            if row["episode_index"] != i or row["dataset_from_index"] != frames_so_far:
+            previous = self.locations[-1] if self.locations else None
+            stored_from, stored_to = row["dataset_from_index"], row["dataset_to_index"]
+            if (
+                (previous is not None and row["episode_index"] <= previous.stored_index)
+                or stored_to - stored_from != row["length"]
+                or (
+                    previous is not None and stored_from < previous.from_index + episodes[-1].length
+                )
+            ):
                 raise DatasetError(
                     path,
-                    f"row {i} is episode {row['episode_index']} from frame "
-                    f"{row['dataset_from_index']}; expected {i} from {frames_so_far}",
+                    f"row {i} is episode {row['episode_index']} of {row['length']} frames at "
+                    f"[{stored_from}, {stored_to}); episodes must follow in order without overlap",
                 )
             try:
+                self.locations.append(
+                    locate(self.root, row, self.spec.cameras, self.spec.fps, self.info)
+                )
                 episodes.append(
                     EpisodeInfo(
                         index=i,
@@ -300,13 +415,13 @@ class DatasetReader:
                         scene=row.get("scene") or self.spec.scene,
                         success=bool(row.get("success", True)),
                         length=int(row["length"]),
-                        from_index=int(row["dataset_from_index"]),
-                        to_index=int(row["dataset_to_index"]),
+                        from_index=frames_so_far,
+                        to_index=frames_so_far + int(row["length"]),
                         extras=json.loads(row.get("extras") or "{}"),
                         contact_label=json.loads(row.get("contact_label") or "{}"),
                     )
                 )
-            except (ValueError, TypeError, IndexError) as error:
+            except (ValueError, TypeError, IndexError, KeyError) as error:
                 raise DatasetError(path, f"bad row for episode {i} ({error})") from None
         return episodes
 

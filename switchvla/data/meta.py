@@ -33,7 +33,7 @@ from switchvla.data.layout import (
     image_key,
 )
 from switchvla.data.spec import DatasetSpec
-from switchvla.data.stats import aggregate_stats
+from switchvla.data.stats import aggregate_stats, keep_existing
 
 
 def task_indices(entries: Sequence[EpisodeEntry]) -> dict[str, int]:
@@ -124,5 +124,15 @@ def write_meta(root: Path, spec: DatasetSpec, entries: Sequence[EpisodeEntry]) -
         )
         with staged_path(root, root / TASKS_PATH) as tmp:
             frame.to_parquet(tmp)
-        write_json(root, root / STATS_PATH, aggregate_stats(e.stats for e in entries))
+        stats = keep_existing(aggregate_stats(e.stats for e in entries), _old_stats(root))
+        write_json(root, root / STATS_PATH, stats)
     write_json(root, root / INFO_PATH, info_dict(spec, entries, len(tasks)))
+
+
+def _old_stats(root: Path) -> dict[str, Any]:
+    """The stats.json being replaced ({} if none or unreadable: it is rebuilt anyway)."""
+    try:
+        old = json.loads((root / STATS_PATH).read_text())
+    except (OSError, ValueError):
+        return {}
+    return old if isinstance(old, dict) else {}

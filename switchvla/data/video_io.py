@@ -33,11 +33,19 @@ def encode_video(frames: np.ndarray, path: Path, fps: int, crf: int = DEFAULT_CR
         writer.close()
 
 
-def decode_video(path: Path, expected_frames: int, frame_shape: tuple[int, int, int]) -> np.ndarray:
-    """All frames of an episode video; a missing, truncated or wrong-sized file is a DatasetError.
+def decode_video(
+    path: Path,
+    expected_frames: int,
+    frame_shape: tuple[int, int, int],
+    first_frame: int = 0,
+    whole_file: bool = True,
+) -> np.ndarray:
+    """An episode's frames: `expected_frames` from `first_frame` on (its segment of a video
+    file several episodes share); a missing, truncated or wrong-sized file is a DatasetError.
 
-    The reader is iterated (its `len()` is inf for ffmpeg streams) and stopped after the
-    expected number of frames.
+    The reader is iterated (its `len()` is inf for ffmpeg streams), frames before the segment
+    are skipped (exact, unlike seeking by time) and it stops after the segment. A file holding
+    only this episode (`whole_file`) must end with it: a frame more is an error too.
     """
     if not path.is_file():
         raise DatasetError(path, "video file missing")
@@ -45,16 +53,23 @@ def decode_video(path: Path, expected_frames: int, frame_shape: tuple[int, int, 
     try:
         reader = imageio.get_reader(path, format="FFMPEG")
         try:
-            for frame in reader:
+            for position, frame in enumerate(reader):
+                if position < first_frame:
+                    continue
                 frames.append(frame)
-                if len(frames) > expected_frames:
+                if len(frames) > expected_frames or (
+                    not whole_file and len(frames) == expected_frames
+                ):
                     break
         finally:
             reader.close()
     except (OSError, RuntimeError, ValueError, IndexError, StopIteration) as error:
         raise DatasetError(path, f"cannot decode video ({str(error).splitlines()[0]})") from None
     if len(frames) != expected_frames:
-        raise DatasetError(path, f"video has {len(frames)} frames, the episode {expected_frames}")
+        where = f" from frame {first_frame}" if first_frame else ""
+        raise DatasetError(
+            path, f"video has {len(frames)} frames{where}, the episode {expected_frames}"
+        )
     if frames[0].shape != frame_shape:
         raise DatasetError(path, f"video frames are {frames[0].shape}, expected {frame_shape}")
     return np.stack(frames)
