@@ -37,6 +37,9 @@ class EpisodeEntry:
     stats: dict[str, dict[str, list]]  # feature -> LeRobot stats
     contact_label: dict[str, Any] = field(default_factory=lambda: {"labeler": "sim"})
     extras: dict[str, Any] = field(default_factory=dict)
+    #: "data" and each camera -> [chunk, file] where the episode is stored; None: the project's
+    #: one-episode-per-file rule (file `episode_index`). Set for datasets in LeRobot's packing.
+    files: dict[str, list[int]] | None = None
 
     @property
     def key(self) -> tuple[str, int]:
@@ -47,7 +50,10 @@ class EpisodeEntry:
         return self.dataset_from_index + self.length
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self), default=jsonable)
+        fields = asdict(self)
+        if fields["files"] is None:  # footers of the project's own layout stay as they were
+            del fields["files"]
+        return json.dumps(fields, default=jsonable)
 
     @staticmethod
     def from_json(text: str | bytes) -> EpisodeEntry:

@@ -38,14 +38,22 @@ def chunk_file(episode_index: int, chunks_size: int) -> tuple[int, int]:
     return episode_index // chunks_size, episode_index % chunks_size
 
 
-def data_file(root: Path, episode_index: int, chunks_size: int) -> Path:
-    chunk, file = chunk_file(episode_index, chunks_size)
+def data_path(root: Path, chunk: int, file: int) -> Path:
     return root / DATA_PATH.format(chunk_index=chunk, file_index=file)
 
 
-def video_file(root: Path, camera: str, episode_index: int, chunks_size: int) -> Path:
-    chunk, file = chunk_file(episode_index, chunks_size)
+def video_path(root: Path, camera: str, chunk: int, file: int) -> Path:
     return root / VIDEO_PATH.format(video_key=image_key(camera), chunk_index=chunk, file_index=file)
+
+
+def data_file(root: Path, episode_index: int, chunks_size: int) -> Path:
+    """The data file of episode `episode_index` under the project's one-episode-per-file rule."""
+    return data_path(root, *chunk_file(episode_index, chunks_size))
+
+
+def video_file(root: Path, camera: str, episode_index: int, chunks_size: int) -> Path:
+    """The video file of episode `episode_index` under the project's one-episode-per-file rule."""
+    return video_path(root, camera, *chunk_file(episode_index, chunks_size))
 
 
 def episode_index_of_file(path: Path, chunks_size: int) -> int | None:

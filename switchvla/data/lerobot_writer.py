@@ -33,11 +33,14 @@ from switchvla.data.layout import (
     LOCK_PATH,
     SWITCHVLA_PATH,
     data_file,
+    data_path,
     episode_index_of_file,
     image_key,
     video_file,
+    video_path,
 )
 from switchvla.data.meta import write_meta
+from switchvla.data.packed import entry_paths, is_packed, next_files, scan_packed
 from switchvla.data.spec import DatasetSpec
 from switchvla.data.stats import array_stats, image_stats
 from switchvla.data.video_io import DEFAULT_CRF, encode_video
@@ -68,8 +71,13 @@ class DatasetWriter:
                 self._sidecar = {"spec": self.spec.to_dict(), "home_poses": {}}
                 write_json(self.root, self.root / SWITCHVLA_PATH, self._sidecar)
             removed = clear_staging(self.root)
-            self.entries = _scan_complete(self.root, self.spec)
-            removed += _remove_orphans(self.root, self.spec, len(self.entries))
+            self._packed = is_packed(self.root)
+            if self._packed:
+                self.entries = scan_packed(self.root, self.spec)
+                removed += _remove_unlisted(self.root, self.spec, self.entries)
+            else:
+                self.entries = _scan_complete(self.root, self.spec)
+                removed += _remove_orphans(self.root, self.spec, len(self.entries))
             if removed:
                 log.info("%s: removed %d leftovers of an interrupted write", self.root, removed)
             self._keys = {e.key: e.episode_index for e in self.entries}
@@ -106,7 +114,8 @@ class DatasetWriter:
         if existing is not None:
             log.info("episode %s/%s already stored as %d", episode.task, episode.seed, existing)
             return existing
-        index = len(self.entries)
+        index = self.entries[-1].episode_index + 1 if self.entries else 0
+        files = next_files(self.entries, self.spec) if self._packed else None
         extras = dict(episode.extras)
         sim_labels = np.asarray(extras.pop(SIM_LABELS_EXTRA, episode.contact_state), dtype=np.int8)
         if sim_labels.shape != (episode.length,):
@@ -127,9 +136,7 @@ class DatasetWriter:
         stats = _table_stats(table)
         for camera in self.spec.cameras:
             frames = episode.images[camera]
-            with staged_path(
-                self.root, video_file(self.root, camera, index, self.spec.chunks_size)
-            ) as tmp:
+            with staged_path(self.root, self._video_path(camera, index, files)) as tmp:
                 encode_video(frames, tmp, self.spec.fps, self.crf)
             stats[image_key(camera)] = image_stats(frames)
         entry = EpisodeEntry(
@@ -146,6 +153,7 @@ class DatasetWriter:
             stats=stats,
             contact_label=contact_label,
             extras=plain_extras,
+            files=files,
         )
         self._write_data(entry, table)
         self.entries.append(entry)
@@ -165,7 +173,9 @@ class DatasetWriter:
         are updated in the episode's entry. Call `refresh_meta()` once after a batch.
         """
         entry = self.entries[episode_index]
-        path = data_file(self.root, episode_index, self.spec.chunks_size)
+        path = self._data_path(entry)
+        if self._packed:
+            raise DatasetError(path, "columns of a dataset in LeRobot's packing cannot be replaced")
         table = read_table(path)
         for name, values in columns.items():
             if name not in table.column_names or name in ("index", "episode_index", "frame_index"):
@@ -218,8 +228,18 @@ class DatasetWriter:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def _data_path(self, entry: EpisodeEntry) -> Path:
+        if entry.files is not None:
+            return data_path(self.root, *entry.files["data"])
+        return data_file(self.root, entry.episode_index, self.spec.chunks_size)
+
+    def _video_path(self, camera: str, index: int, files: dict[str, list[int]] | None) -> Path:
+        if files is not None:
+            return video_path(self.root, camera, *files[camera])
+        return video_file(self.root, camera, index, self.spec.chunks_size)
+
     def _write_data(self, entry: EpisodeEntry, table: pa.Table) -> None:
-        path = data_file(self.root, entry.episode_index, self.spec.chunks_size)
+        path = self._data_path(entry)
         with staged_path(self.root, path) as tmp:
             pq.write_table(with_entry(table, entry), tmp)
 
@@ -299,6 +319,18 @@ def _remove_orphans(root: Path, spec: DatasetSpec, n_complete: int) -> int:
     for path in (root / "videos").glob("*/chunk-*/file-*.mp4"):
         index = episode_index_of_file(path, spec.chunks_size)
         if index is not None and index >= n_complete:
+            path.unlink()
+            removed += 1
+    return removed
+
+
+def _remove_unlisted(root: Path, spec: DatasetSpec, entries: list[EpisodeEntry]) -> int:
+    """Packed datasets: delete hidden temporaries and the videos no stored episode uses (those of
+    a write killed before its data file landed); a file any listed episode is in stays."""
+    removed = _remove_orphans(root, spec, n_complete=1 << 62)  # hidden files only
+    kept = {p for e in entries for p in entry_paths(root, e, spec)}
+    for path in (root / "videos").glob("*/chunk-*/file-*.mp4"):
+        if path not in kept:
             path.unlink()
             removed += 1
     return removed

@@ -75,7 +75,8 @@ def info_dict(spec: DatasetSpec, entries: Sequence[EpisodeEntry], n_tasks: int) 
 def episodes_table(spec: DatasetSpec, entries: Sequence[EpisodeEntry]) -> pa.Table:
     rows = []
     for entry in entries:
-        chunk, file = chunk_file(entry.episode_index, spec.chunks_size)
+        files = entry.files or {}
+        chunk, file = files.get("data") or chunk_file(entry.episode_index, spec.chunks_size)
         row: dict[str, Any] = {
             "episode_index": entry.episode_index,
             "tasks": [entry.instruction],
@@ -88,8 +89,9 @@ def episodes_table(spec: DatasetSpec, entries: Sequence[EpisodeEntry]) -> pa.Tab
         for camera in spec.cameras:
             key = image_key(camera)
             start, stop = entry.videos[camera]
-            row[f"videos/{key}/chunk_index"] = chunk
-            row[f"videos/{key}/file_index"] = file
+            v_chunk, v_file = files.get(camera) or (chunk, file)
+            row[f"videos/{key}/chunk_index"] = v_chunk
+            row[f"videos/{key}/file_index"] = v_file
             row[f"videos/{key}/from_timestamp"] = float(start)
             row[f"videos/{key}/to_timestamp"] = float(stop)
         row["meta/episodes/chunk_index"] = 0

@@ -177,3 +177,72 @@ def test_stats_carry_quantiles_and_a_rewrite_keeps_added_ones(tmp_path, records)
     assert rewritten["action"]["q05"] == stats["action"]["q05"]
     assert set(QUANTILE_KEYS) <= set(rewritten["action"])
     assert rewritten["action"]["count"] == [sum(LENGTHS)]
+
+
+def extra_episode():
+    record = synthetic_episode("lemon_to_plate", seed=9, length=4, image_size=(16, 16))
+    images = {
+        c: np.clip(f.astype(int) + 200, 0, 255).astype(np.uint8) for c, f in record.images.items()
+    }
+    return dataclasses.replace(record, images=images, instruction="put the lemon back")
+
+
+def delete_middle_episode(root: Path) -> None:
+    data = pq.read_table(root / PACKED_DATA)
+    pq.write_table(data.filter(pc.not_equal(data["episode_index"], 1)), root / PACKED_DATA)
+    meta = [row for row in pq.read_table(root / EPISODES).to_pylist() if row["episode_index"] != 1]
+    pq.write_table(pa.Table.from_pylist(meta), root / EPISODES)
+    info = json.loads((root / "meta/info.json").read_text())
+    info.update(total_episodes=2, total_frames=LENGTHS[0] + LENGTHS[2])
+    (root / "meta/info.json").write_text(json.dumps(info))
+
+
+def assert_reads(root: Path, old, new) -> None:
+    reader = DatasetReader(root)
+    everything = [*old, new]
+    assert [e.seed for e in reader.episodes] == [r.seed for r in everything]
+    assert [e.instruction for e in reader.episodes] == [r.instruction for r in everything]
+    np.testing.assert_array_equal(
+        reader.arrays.action, np.concatenate([r.action for r in everything])
+    )
+    for k, original in enumerate(everything):
+        assert reader.tasks[reader.episodes[k].task_index] == original.instruction
+        frames = reader.video(k, "top")
+        assert frames.shape == original.images["top"].shape
+        assert np.abs(frames.astype(int) - original.images["top"]).mean() < 8.0
+
+
+@pytest.mark.parametrize("deleted", [False, True], ids=["packed", "after_deletion"])
+def test_packed_dataset_reopens_and_appends_an_episode_of_its_own(copy, records, deleted):
+    old = list(records)
+    if deleted:
+        delete_middle_episode(copy)
+        old = [records[0], records[2]]
+    packed_bytes = (copy / PACKED_DATA).read_bytes()
+    new = extra_episode()
+    with DatasetWriter(copy) as writer:
+        assert writer.has_episode(("lemon_to_plate", 2))
+        writer.write_episode(new)
+    assert (copy / PACKED_DATA).read_bytes() == packed_bytes
+    row = pq.read_table(copy / EPISODES).to_pylist()[-1]
+    assert row["episode_index"] == 3 and row["data/file_index"] == 1
+    assert row["videos/observation.images.top/file_index"] == 1
+    assert row["videos/observation.images.top/from_timestamp"] == 0.0
+    assert row["dataset_to_index"] - row["dataset_from_index"] == 4
+    assert_reads(copy, old, new)
+    with DatasetWriter(copy) as writer:  # reopening the mix of packed and own files
+        assert writer.num_episodes == len(old) + 1 and writer.has_episode(("lemon_to_plate", 9))
+    assert_reads(copy, old, new)
+
+
+def test_resume_after_a_killed_append_removes_only_the_orphan_video(copy, records):
+    orphan = copy / "videos/observation.images.top/chunk-000/file-001.mp4"
+    shutil.copy(copy / "videos/observation.images.top/chunk-000/file-000.mp4", orphan)
+    shared = sorted(copy.rglob("file-000.*"))
+    with DatasetWriter(copy) as writer:
+        assert writer.num_episodes == 3 and not orphan.exists()
+        assert all(p.is_file() for p in shared)
+        writer.write_episode(extra_episode())
+    assert_reads(copy, list(records), extra_episode())
+    with DatasetWriter(copy) as writer, pytest.raises(DatasetError, match="cannot be replaced"):
+        writer.replace_columns(0, {"contact_state": np.zeros(LENGTHS[0], np.int8)})
