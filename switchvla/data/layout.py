@@ -1,8 +1,10 @@
 """Paths of the LeRobotDataset v3.0 layout (names and templates as LeRobot defines them).
 
-One episode per data file and per video file: episode `e` lives in chunk `e // chunks_size`,
-file `e % chunks_size` (LeRobot's own rule for advancing file indices), so writing an episode
-never touches another episode's bytes.
+The project writes one episode per data file and per video file: episode `e` lives in chunk
+`e // chunks_size`, file `e % chunks_size` (LeRobot's own rule for advancing file indices), so
+writing an episode never touches another episode's bytes. Datasets LeRobot packed (several
+episodes per file) are read and appended to through `meta/episodes/` (`switchvla/data/locate.py`,
+`switchvla/data/packed.py`); new episodes go into files of their own.
 """
 
 from __future__ import annotations
