@@ -25,6 +25,7 @@ from switchvla import cli
 from switchvla.config import CONFIG_DIR, group_choices, load_config
 from switchvla.errors import ConfigError
 from switchvla.io_utils import write_json
+from switchvla.policies.remote import is_remote
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CHECKPOINT_ROOT = REPO_ROOT / "checkpoints"
@@ -38,7 +39,7 @@ def default_checkpoint(scene: str) -> Path:
 def resolve_policy(spec: str | None, scene: str) -> str:
     """`scripted`, a checkpoint path, a policy server's address, or (None) the scene's
     shipped checkpoint."""
-    if spec == "scripted" or (spec or "").startswith(("ws://", "wss://")):
+    if spec == "scripted" or is_remote(spec):
         return spec
     path = Path(spec) if spec else default_checkpoint(scene)
     if not path.exists():

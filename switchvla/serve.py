@@ -51,17 +51,12 @@ class PolicySource:
             first = self._load()
             self._idle.append(first)
             cameras = reads_cameras(first)
-        robot, scene = config.robot, config.scene
-        self.metadata = ServedMetadata(
+        self.metadata = ServedMetadata.for_config(
+            config,
             policy=spec if self.scripted else _label(spec),
             identity=policy_identity(spec),
-            scenes=[scene.name],
-            tasks=[task.name for task in config.tasks],
             cameras=cameras,
-            command_names=list(robot.command_names),
-            control_hz=float(config.sim.control_hz),
-            wrist_camera=robot.wrist_camera.to_dict() if cameras else None,
-            top_camera=scene.top_camera.to_dict() if cameras else None,
+            views=bool(cameras),
         )
 
     def _load(self) -> Policy:

@@ -26,14 +26,8 @@ class OneInstance:
         from switchvla.serve import reads_cameras
 
         self.policy = policy
-        self.metadata = ServedMetadata(
-            policy="bench",
-            identity="bench",
-            scenes=[config.scene.name],
-            tasks=[t.name for t in config.tasks],
-            cameras=reads_cameras(policy),
-            command_names=list(config.robot.command_names),
-            control_hz=float(config.sim.control_hz),
+        self.metadata = ServedMetadata.for_config(
+            config, policy="bench", identity="bench", cameras=reads_cameras(policy)
         )
 
     def acquire(self, current: Policy | None, seed: int | None) -> Policy:

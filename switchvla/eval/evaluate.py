@@ -166,13 +166,7 @@ def read_scenario(path: Path, config: AppConfig) -> Scenario:
 
     if not Path(path).is_file():
         raise ScenarioError(f"--scenario {path}: no such file")
-    try:
-        return load_scenario_file(path, config.tasks, config.scene)
-    except ScenarioError:
-        raise
-    except (ValueError, TypeError, KeyError, OSError) as error:
-        message = str(error)
-        raise ScenarioError(message if str(path) in message else f"{path}: {message}") from error
+    return load_scenario_file(path, config.tasks, config.scene)  # raises only ScenarioError
 
 
 def _slug(name: str) -> str:

@@ -116,13 +116,7 @@ def test_video_segments_of_a_shared_file_decode_to_their_episode(packed, records
 
 
 def test_episode_deleted_from_the_middle_reads_the_remaining_rows(copy, records):
-    data = pq.read_table(copy / PACKED_DATA)
-    pq.write_table(data.filter(pc.not_equal(data["episode_index"], 1)), copy / PACKED_DATA)
-    meta = [row for row in pq.read_table(copy / EPISODES).to_pylist() if row["episode_index"] != 1]
-    pq.write_table(pa.Table.from_pylist(meta), copy / EPISODES)
-    info = json.loads((copy / "meta/info.json").read_text())
-    info.update(total_episodes=2, total_frames=LENGTHS[0] + LENGTHS[2])
-    (copy / "meta/info.json").write_text(json.dumps(info))
+    delete_middle_episode(copy)
 
     reader = DatasetReader(copy)
     kept = [records[0], records[2]]

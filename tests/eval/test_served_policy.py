@@ -123,15 +123,7 @@ class SlowStill:
 class SlowSource:
     def __init__(self, config, delay_s: float) -> None:
         self.delay_s = delay_s
-        self.metadata = ServedMetadata(
-            policy="slow",
-            identity="slow",
-            scenes=[config.scene.name],
-            tasks=[t.name for t in config.tasks],
-            cameras=[],
-            command_names=list(config.robot.command_names),
-            control_hz=float(config.sim.control_hz),
-        )
+        self.metadata = ServedMetadata.for_config(config, "slow", "slow", cameras=[])
 
     def acquire(self, current, seed):
         return current or SlowStill(self.delay_s)

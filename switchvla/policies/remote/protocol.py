@@ -58,6 +58,24 @@ class ServedMetadata:
     top_camera: dict[str, Any] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
+    @classmethod
+    def for_config(
+        cls, config: Any, policy: str, identity: str, cameras: list[str], views: bool = False
+    ) -> ServedMetadata:
+        """The metadata of a policy acting in `config`'s scene, tasks, robot and rate; with
+        `views`, the config's wrist and top cameras as the views it was trained with."""
+        return cls(
+            policy=policy,
+            identity=identity,
+            scenes=[config.scene.name],
+            tasks=[task.name for task in config.tasks],
+            cameras=list(cameras),
+            command_names=list(config.robot.command_names),
+            control_hz=float(config.sim.control_hz),
+            wrist_camera=config.robot.wrist_camera.to_dict() if views else None,
+            top_camera=config.scene.top_camera.to_dict() if views else None,
+        )
+
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
