@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from switchvla.config import load_config
@@ -206,7 +206,10 @@ def env():
 
 
 @settings(
-    max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+    max_examples=4,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
 )
 @given(
     poses=st.fixed_dictionaries(
@@ -215,9 +218,15 @@ def env():
     seed=st.integers(0, 2**31),
 )
 def test_an_accepted_scenario_places_its_objects_finitely_where_it_says(env, poses, seed):
-    scenario = parse_scenario(
-        {"tasks": ["R1.1"], "object_poses": poses, "seed": seed}, WS1.tasks, scene=WS1.scene
-    )
+    """Poses drawn in each object's own region; those the placement check refuses (a region
+    overlaps where another object may start, e.g. the coke bottle's and the plate's) are not
+    accepted scenarios and are skipped."""
+    try:
+        scenario = parse_scenario(
+            {"tasks": ["R1.1"], "object_poses": poses, "seed": seed}, WS1.tasks, scene=WS1.scene
+        )
+    except ScenarioError:
+        assume(False)
     obs = env.reset(scenario.seed, object_xy_yaw=scenario.object_poses or None)
     for name, placed in obs.object_poses.items():
         assert np.all(np.isfinite(placed)), name
