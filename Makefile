@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test install lint clean
+.PHONY: demo test install lint clean interop interop-fixtures
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -28,3 +28,12 @@ lint: $(STAMP)
 
 clean:
 	rm -rf $(VENV) outputs .pytest_cache
+
+# LeRobot 0.6.1 in its own Python 3.12 environment reads, trains on and edits a collected
+# dataset, and the project reads it back and resumes it (not part of `make test`).
+interop: $(STAMP)
+	PROJECT_PY=$(PY) interop/lerobot/run.sh
+
+# Rewrite the LeRobot-made test fixtures (tests/data/fixtures/lerobot-0.6.1).
+interop-fixtures: $(STAMP)
+	PROJECT_PY=$(PY) interop/lerobot/run.sh fixtures

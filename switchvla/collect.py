@@ -140,7 +140,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument(
         "--out", type=cli.folder, required=True, help="dataset (created or resumed)"
     )
-    parser.add_argument("--seed-base", type=int, default=0)
+    parser.add_argument(
+        "--seed-base",
+        type=int,
+        default=None,
+        help="first seed of each task (default 0); needed to resume a dataset LeRobot edited",
+    )
     parser.add_argument(
         "--max-failures", type=cli.integer(0), default=20, help="per task, before giving up"
     )
@@ -226,8 +231,11 @@ def main(argv: list[str]) -> int:
 
         episodes = DatasetReader(args.out).episodes
         _check_legacy_recording(writer, episodes, options)
+        _check_identified(args, episodes)
+        name_of = {t.instruction: t.name for t in tasks}  # rows LeRobot edited keep only this
         for info in episodes:
-            have[info.task] = have.get(info.task, 0) + 1
+            name = name_of.get(info.task, info.task)
+            have[name] = have.get(name, 0) + 1
     needed = {task.name: args.episodes_per_task - have.get(task.name, 0) for task in tasks}
     total = sum(max(n, 0) for n in needed.values())
     if total <= 0:
@@ -238,7 +246,7 @@ def main(argv: list[str]) -> int:
     print(f"collecting {total} episodes into {args.out} ({args.workers} worker(s))", flush=True)
     failures = {t.name: 0 for t in tasks}
     collected: dict[str, int] = dict.fromkeys(needed, 0)
-    next_seed = {t.name: args.seed_base for t in tasks}
+    next_seed = {t.name: args.seed_base or 0 for t in tasks}
     in_flight: dict[str, int] = dict.fromkeys(needed, 0)
 
     def next_job(task_name: str) -> tuple[str, int] | None:
@@ -323,6 +331,18 @@ def main(argv: list[str]) -> int:
     elapsed = time.perf_counter() - started
     print(f"done in {elapsed:.0f} s; failed seeds per task: {failures}")
     return 0
+
+
+def _check_identified(args: argparse.Namespace, episodes: list) -> None:
+    """Resuming skips stored (task, seed) pairs; LeRobot's edits drop the seeds, so without an
+    explicit `--seed-base` past them a resumed collection would record those episodes again."""
+    unknown = sum(e.seed is None for e in episodes)
+    if unknown and args.seed_base is None:
+        raise ConfigError(
+            f"--seed-base: {unknown} episodes in {args.out} have no recorded seed (a LeRobot "
+            "edit drops the project's episode columns), so resuming cannot tell which seeds "
+            "are stored; pass --seed-base past the seeds used, or collect into a new folder"
+        )
 
 
 def _check_legacy_recording(writer, episodes, options) -> None:

@@ -7,6 +7,7 @@ import re
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -223,3 +224,17 @@ def test_a_dataset_from_before_the_recording_was_stored_resumes_on_what_it_recor
     assert DatasetReader(old).num_episodes == 1
     assert resume(old, episodes="1", overrides=["sim.physics_dt=0.001"]) == 0
     assert DatasetReader(old).spec.recording is None  # not claimed after the fact
+
+
+def test_resuming_a_dataset_whose_seeds_lerobot_dropped_needs_an_explicit_seed_base(tmp_path):
+    """LeRobot's edits drop the seeds; resuming without --seed-base could record them again."""
+    import argparse
+
+    from switchvla.collect import _check_identified
+    from switchvla.errors import ConfigError
+
+    fixture = Path(__file__).parent / "data/fixtures/lerobot-0.6.1/project-deleted"
+    episodes = DatasetReader(fixture).episodes
+    with pytest.raises(ConfigError, match=r"--seed-base: 3 episodes .* have no recorded seed"):
+        _check_identified(argparse.Namespace(seed_base=None, out=fixture), episodes)
+    _check_identified(argparse.Namespace(seed_base=100, out=fixture), episodes)

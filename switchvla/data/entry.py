@@ -28,7 +28,7 @@ class EpisodeEntry:
     task: str  # task name: with `seed`, the key the collector resumes by
     instruction: str  # the LeRobot "task" string
     task_index: int
-    seed: int
+    seed: int | None  # None: not recorded (LeRobot's edits drop it); never matches a key
     scene: str
     success: bool
     length: int
@@ -42,8 +42,9 @@ class EpisodeEntry:
     files: dict[str, list[int]] | None = None
 
     @property
-    def key(self) -> tuple[str, int]:
-        return (self.task, self.seed)
+    def key(self) -> tuple[str, int] | None:
+        """(task name, seed), the collector's resume key; None where the seed is unknown."""
+        return None if self.seed is None else (self.task, self.seed)
 
     @property
     def dataset_to_index(self) -> int:

@@ -39,13 +39,13 @@ from switchvla.data.locate import EpisodeLocation, locate
 from switchvla.data.spec import DatasetSpec
 from switchvla.data.video_io import decode_video
 
+#: The project's labels: what its collection records beside LeRobot's own columns. A dataset
+#: LeRobot wrote lacks them; `FrameArrays` then holds None and `require_columns` names them.
+LABEL_COLUMNS = ("contact_state", "contact_state_sim", "phase", "gripper_contact")
 ARRAY_COLUMNS = (
     "observation.state",
     "action",
-    "contact_state",
-    "contact_state_sim",
-    "phase",
-    "gripper_contact",
+    *LABEL_COLUMNS,
     "task_index",
     "episode_index",
     "frame_index",
@@ -68,7 +68,7 @@ class EpisodeInfo:
     task: str
     instruction: str
     task_index: int
-    seed: int
+    seed: int | None  # None: not recorded (a dataset LeRobot wrote or edited)
     scene: str
     success: bool
     length: int
@@ -84,14 +84,15 @@ class EpisodeInfo:
 
 @dataclass(frozen=True)
 class FrameArrays:
-    """Every frame's low-dimensional columns, concatenated over episodes in index order."""
+    """Every frame's low-dimensional columns, concatenated over episodes in index order; the
+    label columns are None for a dataset that does not record them (one LeRobot wrote)."""
 
     state: np.ndarray  # (N, D) float32
     action: np.ndarray  # (N, D) float32
-    contact_state: np.ndarray  # (N,) int8, the current labels
-    contact_state_sim: np.ndarray  # (N,) int8, the ground truth kept by labeling
-    phase: np.ndarray  # (N,) int8
-    gripper_contact: np.ndarray  # (N, n_arms) int8
+    contact_state: np.ndarray | None  # (N,) int8, the current labels
+    contact_state_sim: np.ndarray | None  # (N,) int8, the ground truth kept by labeling
+    phase: np.ndarray | None  # (N,) int8
+    gripper_contact: np.ndarray | None  # (N, n_arms) int8
     object_poses: np.ndarray | None  # (N, 7 * n_objects) float32
     task_index: np.ndarray  # (N,) int64, into `DatasetReader.tasks`
     episode_index: np.ndarray  # (N,) int64
@@ -236,9 +237,26 @@ class DatasetReader:
         return self._file_cache[1]
 
     @cached_property
+    def missing_labels(self) -> tuple[str, ...]:
+        """The project's label columns this dataset's features do not declare."""
+        features = self.info.get("features") or {}
+        return tuple(c for c in LABEL_COLUMNS if c not in features)
+
+    def require_columns(self, columns: tuple[str, ...], purpose: str) -> None:
+        """A DatasetError naming the columns `purpose` needs and this dataset lacks."""
+        features = self.info.get("features") or {}
+        missing = [c for c in columns if c not in features]
+        if missing:
+            raise DatasetError(
+                self.root / INFO_PATH,
+                f"no column {', '.join(missing)}: {purpose} needs them; the project's collection "
+                "records them, a dataset LeRobot wrote does not",
+            )
+
+    @cached_property
     def arrays(self) -> FrameArrays:
         """All frames' columns (read once, cached); no video is decoded."""
-        columns = list(ARRAY_COLUMNS)
+        columns = [c for c in ARRAY_COLUMNS if c not in self.missing_labels]
         if self.spec.object_names:
             columns.append("observation.object_poses")
         parts: dict[str, list[np.ndarray]] = {c: [] for c in columns}
@@ -262,13 +280,16 @@ class DatasetReader:
                 return np.concatenate(parts[column])
             return empty.get(column, np.zeros(0, np.int64))
 
+        def label(column: str) -> np.ndarray | None:
+            return None if column in self.missing_labels else joined(column)
+
         return FrameArrays(
             state=joined("observation.state"),
             action=joined("action"),
-            contact_state=joined("contact_state"),
-            contact_state_sim=joined("contact_state_sim"),
-            phase=joined("phase"),
-            gripper_contact=joined("gripper_contact"),
+            contact_state=label("contact_state"),
+            contact_state_sim=label("contact_state_sim"),
+            phase=label("phase"),
+            gripper_contact=label("gripper_contact"),
             object_poses=joined("observation.object_poses") if self.spec.object_names else None,
             task_index=joined("task_index"),
             episode_index=joined("episode_index"),
@@ -286,10 +307,11 @@ class DatasetReader:
         item = {
             "observation.state": arrays.state[index],
             "action": arrays.action[index],
-            "contact_state": arrays.contact_state[index],
-            "contact_state_sim": arrays.contact_state_sim[index],
-            "phase": arrays.phase[index],
-            "gripper_contact": arrays.gripper_contact[index],
+            **{
+                c: column[index]
+                for c in LABEL_COLUMNS
+                if (column := getattr(arrays, c)) is not None
+            },
             "task_index": arrays.task_index[index],
             "episode_index": arrays.episode_index[index],
             "frame_index": arrays.frame_index[index],
@@ -331,6 +353,7 @@ class DatasetReader:
         `extras` gains the ground-truth labels (`contact_state_sim`) and the label source
         (`contact_label`); the writer takes both back from there if the record is re-written.
         """
+        self.require_columns(LABEL_COLUMNS, "a whole episode record (load_episode)")
         episode = self.episodes[index]
         table = self.episode_table(index)
         chosen = self.spec.cameras if cameras is None else tuple(cameras)
@@ -411,7 +434,7 @@ class DatasetReader:
                         task=row.get("task_name") or row["tasks"][0],
                         instruction=row["tasks"][0],
                         task_index=self._task_index(path, row["tasks"][0]),
-                        seed=int(row.get("seed") or 0),
+                        seed=None if row.get("seed") is None else int(row["seed"]),
                         scene=row.get("scene") or self.spec.scene,
                         success=bool(row.get("success", True)),
                         length=int(row["length"]),

@@ -29,7 +29,9 @@ from switchvla.data.entry import EpisodeEntry, read_entry, read_table, with_entr
 from switchvla.data.episode import EpisodeRecord
 from switchvla.data.errors import DatasetError, SpecMismatchError
 from switchvla.data.frames import column_array, episode_table, fixed_list
+from switchvla.data.info_spec import spec_from_info
 from switchvla.data.layout import (
+    INFO_PATH,
     LOCK_PATH,
     SWITCHVLA_PATH,
     data_file,
@@ -80,7 +82,7 @@ class DatasetWriter:
                 removed += _remove_orphans(self.root, self.spec, len(self.entries))
             if removed:
                 log.info("%s: removed %d leftovers of an interrupted write", self.root, removed)
-            self._keys = {e.key: e.episode_index for e in self.entries}
+            self._keys = {e.key: e.episode_index for e in self.entries if e.key is not None}
             self.refresh_meta()
         except BaseException:
             self.close()
@@ -157,7 +159,7 @@ class DatasetWriter:
         )
         self._write_data(entry, table)
         self.entries.append(entry)
-        self._keys[entry.key] = index
+        self._keys[(entry.task, int(episode.seed))] = index
         self.refresh_meta()
         return index
 
@@ -268,15 +270,40 @@ def _load_sidecar(root: Path) -> dict[str, Any] | None:
     return sidecar
 
 
+#: What `meta/info.json` records of a spec, checked when a dataset without our sidecar (one
+#: LeRobot wrote or edited) is reopened to append.
+INFO_FIELDS = ("joint_names", "cameras", "image_size", "object_names", "arm_names", "fps")
+
+
 def _resolve_spec(root: Path, sidecar: dict | None, spec: DatasetSpec | None) -> DatasetSpec:
     if sidecar is None:
         if spec is None:  # the constructor checks first; a sidecar removed since then lands here
             raise DatasetError(root / SWITCHVLA_PATH, "dataset spec missing")
+        if (root / INFO_PATH).is_file():
+            _check_against_info(root, spec)
         return spec
     stored = DatasetSpec.from_dict(sidecar["spec"])
     if spec is not None and (differences := stored.mismatches(spec)):
         raise SpecMismatchError(root / SWITCHVLA_PATH, differences)
     return stored  # a dataset keeps its spec: fields it did not record stay unrecorded
+
+
+def _check_against_info(root: Path, spec: DatasetSpec) -> None:
+    """Episodes appended to a dataset we did not write must have its layout: the fields and
+    the feature columns its `meta/info.json` declares (a SpecMismatchError lists those that
+    differ)."""
+    info = json.loads((root / INFO_PATH).read_text())
+    stored = spec_from_info(info)
+    differences = [
+        (name, getattr(stored, name), getattr(spec, name))
+        for name in INFO_FIELDS
+        if getattr(stored, name) != getattr(spec, name)
+    ]
+    declared, ours = set(info.get("features") or {}), set(spec.features())
+    if declared != ours:
+        differences.append(("features", sorted(declared - ours), sorted(ours - declared)))
+    if differences:
+        raise SpecMismatchError(root / INFO_PATH, differences)
 
 
 def _scan_complete(root: Path, spec: DatasetSpec) -> list[EpisodeEntry]:

@@ -106,7 +106,7 @@ def _entry(
         task=row.get("task_name") or instruction,
         instruction=instruction,
         task_index=int(task_of[instruction]),
-        seed=int(row["seed"]) if row.get("seed") is not None else location.stored_index,
+        seed=int(row["seed"]) if row.get("seed") is not None else None,
         scene=row.get("scene") or "",
         success=bool(row.get("success", True)),
         length=int(row["length"]),

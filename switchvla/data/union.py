@@ -159,6 +159,11 @@ class DatasetUnion:
             [[e.from_index, e.to_index] for e in self.episodes], dtype=np.int64
         ).reshape(-1, 2)
 
+    def require_columns(self, columns: tuple[str, ...], purpose: str) -> None:
+        """A DatasetError from the first dataset lacking a column `purpose` needs."""
+        for reader in self.readers:
+            reader.require_columns(columns, purpose)
+
     @cached_property
     def home_poses(self) -> dict[str, np.ndarray]:
         """Each task's stored home pose, from the first dataset that stores it."""
@@ -175,7 +180,7 @@ class DatasetUnion:
         starts = np.cumsum([0] + [reader.num_episodes for reader in self.readers])[:-1]
 
         columns = {
-            f.name: np.concatenate([getattr(part, f.name) for part in parts])
+            f.name: _joined([getattr(part, f.name) for part in parts])
             for f in fields(FrameArrays)
             if f.name != "object_poses"
         }
@@ -188,3 +193,8 @@ class DatasetUnion:
             [part.episode_index + start for start, part in zip(starts, parts, strict=True)]
         )
         return FrameArrays(**columns)
+
+
+def _joined(parts: list[np.ndarray | None]) -> np.ndarray | None:
+    """Concatenated columns; None where any dataset lacks the column (labels LeRobot lacks)."""
+    return None if any(p is None for p in parts) else np.concatenate(parts)

@@ -103,6 +103,9 @@ class TrainingData:
                 f"dataset {root} has {len(spec.joint_names)} joints, model action_dim is "
                 f"{config.action_dim}"
             )
+        self.reader.require_columns(
+            ("contact_state",), "training (the contact head and the rollback/advance sampler)"
+        )
         self.arrays = self.reader.arrays
         self.tasks = TaskTable(list(self.reader.task_names), list(self.reader.tasks))
         self.scenes = self.reader.scenes
