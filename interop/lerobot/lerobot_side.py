@@ -20,6 +20,7 @@ import numpy as np
 import torch
 from lerobot.datasets.dataset_tools import delete_episodes
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.datasets.video_utils import get_video_info
 
 VIDEO_BACKEND = "pyav"  # torchcodec needs FFmpeg's shared libraries, which not every host has
 ACT_STEPS = 3
@@ -48,7 +49,18 @@ def open_and_batch(root: Path, out: Path) -> LeRobotDataset:
         key: (dataset[first + 3][key].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
         for key in dataset.meta.video_keys
     }
-    np.savez(out / "lerobot_frames.npz", episode=episode, frame=3, **frames)
+    row = dataset.hf_dataset[first + 3]
+    np.savez(
+        out / "lerobot_frames.npz",
+        episode=episode,
+        frame=3,
+        state=row["observation.state"].numpy(),
+        task_index=int(row["task_index"]),
+        **frames,
+    )
+    video = root / dataset.meta.get_video_file_path(episode, dataset.meta.video_keys[0])
+    info = get_video_info(video)
+    step(f"video {video.name}: codec {info['video.codec']}, {info['video.fps']} fps")
     return dataset
 
 

@@ -49,6 +49,11 @@ def compare(original: DatasetReader, edited: DatasetReader, deleted: set[int]) -
 def compare_decoders(original: DatasetReader, frames_path: Path) -> None:
     saved = np.load(frames_path)
     episode, frame = int(saved["episode"]), int(saved["frame"])
+    index = int(original.episode_bounds[episode][0]) + frame
+    if not np.array_equal(original.arrays.state[index], saved["state"]):
+        raise SystemExit(f"frame {index}: LeRobot's observation.state differs from the project's")
+    if int(original.arrays.task_index[index]) != int(saved["task_index"]):
+        raise SystemExit(f"frame {index}: LeRobot's task_index differs from the project's")
     worst = 0
     for camera in original.spec.cameras:
         ours = original.video(episode, camera)[frame].astype(int)
