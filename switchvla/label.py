@@ -17,7 +17,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from robots.description import GraspGeometry, RobotConfig
 from switchvla import cli
+from switchvla.config import CONFIG_DIR, compose_config
 from switchvla.data.frames import column_array
 from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.data.lerobot_writer import DatasetWriter
@@ -52,6 +54,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def robot_grasp(robot_type: str) -> GraspGeometry:
+    """The grasp geometry of the dataset's robot (`configs/robot/<robot_type>.yaml`); a robot
+    without a config here (an imported dataset) gets the Panda hand's defaults."""
+    if not (CONFIG_DIR / "robot" / f"{robot_type}.yaml").is_file():
+        return GraspGeometry()
+    raw = compose_config([f"robot={robot_type}"])["robot"]
+    return RobotConfig.from_dict(raw).grasp
+
+
 def _same(a: dict, b: dict) -> bool:
     return json.loads(json.dumps(a)) == json.loads(json.dumps(b))
 
@@ -62,7 +73,11 @@ def label_dataset(args: argparse.Namespace) -> AccuracyReport:
         reader = DatasetReader(args.dataset)
         overrides = {"window": args.window, "flip_rate": args.flip_rate, "seed": args.seed}
         labeler = make_labeler(
-            args.labeler, arms=reader.spec.arm_names, config_path=args.config, overrides=overrides
+            args.labeler,
+            arms=reader.spec.arm_names,
+            config_path=args.config,
+            overrides=overrides,
+            gripper=robot_grasp(reader.spec.robot_type),
         )
         fingerprint = labeler.fingerprint()
         report = AccuracyReport(args.labeler)

@@ -20,9 +20,8 @@ window: 31
 eliminate_with_gripper: true  # a '1' while the gripper is open or shut on nothing becomes 0
 refine_with_gripper: true     # the same test on every frame after imputation
 camera_template: "{arm}_wrist"
-gripper:                      # finger positions in m (0 closed, 0.04 open)
-  closed_width: 0.003
-  open_width: 0.037
+gripper: {}                   # closed_width / open_width: from the robot's gripper config
+                              # (robot.gripper.grasp.empty_closed / open_threshold), unless set
 system_prompt: >-
   You are an expert in analyzing images from robotic arm grasping operations.
   You will receive an image from the hand-eye camera.

@@ -7,7 +7,7 @@
 # previous contact set to 0; open_steps steps later the policy approaches again.
 regrasp:
   enabled: true
-  empty_m: 0.005         # a gripper closed under this holds nothing (m, finger joint)
+  empty_m: 0.005         # a gripper closed under this holds nothing (command units above closed)
   near_m: 0.10           # ... with its TCP this near a picked object: an empty grasp
   confirm_steps: 3       # ... this many steps in a row
   open_steps: 5          # steps held open (past open_fraction of full) before the policy resumes

@@ -1,5 +1,7 @@
 # Two Franka Panda arms from example-robot-data, side by side at the back edge of the table,
 # facing +x. Base poses are given in the table-top frame (origin at the table's back-edge centre).
+# URDF/SRDF paths are relative to the package's share folder, to configs/robot/assets/, or
+# absolute. The Panda's URDF carries its hand, so the gripper needs no `mount` of its own.
 name: dual_panda
 package: example-robot-data
 urdf: robots/panda_description/urdf/panda.urdf
@@ -10,13 +12,24 @@ arm_joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint
 gripper:
   joint: panda_finger_joint1          # the commanded finger; the other follows by URDF mimic
   mimic_joints: [panda_finger_joint2]
-  # Command units are the finger joint position (m): 0 closed, 0.04 open (each finger).
+  # Command units are the finger joint position (m): 0 closed, 0.04 open (each finger). The
+  # normalised command (0 closed, 1 open) maps onto [closed, open], by default the joint range.
+  command_units: m
   kp: 300.0
   force_limit: 70.0
   pad_friction: [1.6, 0.02, 0.002]
-finger_links: [panda_leftfinger, panda_rightfinger]
-hand_frame: panda_hand
-tcp_frame: panda_hand_tcp
+  finger_links: [panda_leftfinger, panda_rightfinger]
+  hand_frame: panda_hand
+  tcp_frame: panda_hand_tcp
+  grasp:
+    approach_axis: [0.0, 0.0, 1.0]    # TCP z: the fingers point along it
+    closing_axis: [0.0, 1.0, 0.0]     # TCP y: the fingers close along it
+    # Lowest TCP height above the table for a top grasp: the fingertips end 1 cm below the
+    # TCP, their padded capsules 2.24 cm, and the IK keeps them 1 cm clear of the table.
+    min_height: 0.034
+    release_margin: 0.015             # m per finger beyond an object's half-width on release
+    empty_closed: 0.003               # at or below: shut on nothing (gripper labeler, VLM filter)
+    open_threshold: 0.037             # at or above: open
 arms:
   left:  {prefix: "left/",  base_xyz: [0.0, 0.30, 0.0], base_rpy: [0.0, 0.0, 0.0]}
   right: {prefix: "right/", base_xyz: [0.0, -0.30, 0.0], base_rpy: [0.0, 0.0, 0.0]}

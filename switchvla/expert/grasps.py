@@ -1,7 +1,9 @@
-"""Where and how a parallel gripper takes each kind of target, as TCP poses in the world.
+"""Where and how a parallel gripper takes each kind of target, as grasp-frame poses in the world.
 
-The TCP frame's z axis is the approach direction and its y axis the direction the fingers
-close along. Top grasps point z down; the door handle is taken from the front (z along +x).
+The grasp frame's z axis is the approach direction and its y axis the direction the fingers
+close along (the gripper config's `grasp.approach_axis` / `closing_axis` place it in the TCP
+frame; the solver converts). Top grasps point z down; the door handle is taken from the front
+(z along +x).
 """
 
 from __future__ import annotations
@@ -39,20 +41,15 @@ def closing_yaw(obj: ObjectConfig, object_yaw: float, preferred: float) -> float
     return float(min(candidates, key=lambda c: abs(wrap_angle(c - preferred))))
 
 
-#: Lowest TCP height above the table for a top grasp. The fingertips end 1 cm below the TCP,
-#: but their (padded, fitted) capsules reach 2.24 cm below it, and the IK keeps them 1 cm
-#: (minimum distance plus margin) clear of the table.
-MIN_GRASP_HEIGHT = 0.034
-
-
-def grasp_height(obj: ObjectConfig) -> float:
+def grasp_height(obj: ObjectConfig, min_height: float) -> float:
     """TCP height above the object's origin for a top grasp: the pads at the object's middle,
-    but never so low that the fingertips come near the table."""
+    but never so low that the fingertips come near the table: the TCP stays `min_height` (the
+    gripper config's `grasp.min_height`) above it."""
     nominal = 0.0
     if obj.shape == "plate":
         _, base_half, rim_height, _ = obj.size
         nominal = base_half + 0.55 * rim_height
-    return max(nominal, MIN_GRASP_HEIGHT - obj.half_height)
+    return max(nominal, min_height - obj.half_height)
 
 
 def plate_rim_point(plate: ObjectConfig, plate_xy: np.ndarray, toward: np.ndarray) -> np.ndarray:

@@ -86,8 +86,7 @@ class TaskScripts:
 
     def __init__(self, robot: RobotConfig, scene: SceneConfig, solver: ArmSolver) -> None:
         self.robot, self.scene, self.solver = robot, scene, solver
-        self.open_width = float(robot.command_upper[robot.gripper_index(0)])
-        self.closed_width = float(robot.command_lower[robot.gripper_index(0)])
+        self.closed_width, self.open_width = robot.gripper_range
 
     def _builder(self, start: np.ndarray, variation: Variation) -> MotionBuilder:
         return MotionBuilder(self.robot, self.solver, start, variation.timing)
@@ -145,7 +144,7 @@ class TaskScripts:
         object_pose = obs.object_poses[task.target]
         plate_pose = obs.object_poses[task.destination]
         rotation = top_down(yaw)
-        grasp = object_pose[:3] + [0.0, 0.0, grasp_height(obj)]
+        grasp = object_pose[:3] + [0.0, 0.0, grasp_height(obj, self.robot.grasp.min_height)]
         spot, place_yaw = self._place_spot(task, obs, yaw)
         spot = spot + np.asarray(v.place_offset)
         place_rotation = top_down(place_yaw)
@@ -181,7 +180,8 @@ class TaskScripts:
         arm = self.robot.arm_index(task.arm)
         obj = self.scene.object(task.target)
         extent = obj.size[0]  # boxes lie along the hand's x axis; round objects: the radius
-        centre = obs.object_poses[task.target][:3] + [0.0, 0.0, grasp_height(obj)]
+        height = grasp_height(obj, self.robot.grasp.min_height)
+        centre = obs.object_poses[task.target][:3] + [0.0, 0.0, height]
 
         def build(yaw: float) -> np.ndarray:
             rotation = top_down(yaw)
@@ -224,7 +224,7 @@ class TaskScripts:
         plate_pose = obs.object_poses[task.target]
         rim = plate_rim_point(plate, plate_pose[:2], plate_pose[:2] - [1.0, 0.0])
         rotation = top_down(np.pi / 2)  # fingers close along x, across the rim wall
-        z = plate_pose[2] + grasp_height(plate)
+        z = plate_pose[2] + grasp_height(plate, self.robot.grasp.min_height)
         grasp = np.array([rim[0], rim[1], z])
         shift = np.array([zone.xy[0] - plate_pose[0], zone.xy[1] - plate_pose[1], 0.0])
         up = np.array([0.0, 0.0, 1.0])
@@ -352,15 +352,15 @@ class TaskScripts:
         return max(tops, default=self.scene.table.height)
 
     def _release_width(self, obj) -> float:
-        """Open just enough to let go (1.5 cm beyond the object's half-width per finger), so
-        the fingers do not sweep into neighbours on the plate."""
+        """Open just enough to let go (the gripper's `grasp.release_margin` beyond the object's
+        half-width per finger), so the fingers do not sweep into neighbours on the plate."""
         half_width = obj.size[1] if obj.shape in ("box", "ellipsoid") else obj.size[0]
-        return min(self.open_width, half_width + 0.015)
+        return min(self.open_width, half_width + self.robot.grasp.release_margin)
 
     def _rim_straddle(self, plate) -> float:
-        """Finger opening that straddles the rim wall with 1.5 cm to spare on each side, so the
-        inner finger does not sweep into what lies on the plate."""
-        return min(self.open_width, 0.5 * plate.size[3] + 0.015)
+        """Finger opening that straddles the rim wall with the release margin to spare on each
+        side, so the inner finger does not sweep into what lies on the plate."""
+        return min(self.open_width, 0.5 * plate.size[3] + self.robot.grasp.release_margin)
 
     @staticmethod
     def _shifted(transform: np.ndarray, offset) -> np.ndarray:

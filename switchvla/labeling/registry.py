@@ -6,6 +6,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from robots.description import GraspGeometry
 from switchvla.labeling.base import DEFAULT_ARMS, Labeler
 from switchvla.labeling.config import build, load_yaml
 from switchvla.labeling.gripper import GripperLabeler
@@ -22,12 +23,22 @@ def make_labeler(
     arms: tuple[str, ...] = DEFAULT_ARMS,
     config_path: str | Path | None = None,
     overrides: dict[str, Any] | None = None,
+    gripper: GraspGeometry | None = None,
 ) -> Labeler:
-    """Labeler `name` from its config file, then `overrides` (None values skipped)."""
+    """Labeler `name` from its config file, then `overrides` (None values skipped).
+
+    `gripper`: the robot's grasp geometry; its "shut on nothing" and "open" openings are the
+    gripper thresholds wherever the labeler's file does not set them."""
     if name not in LABELERS:
         raise ValueError(f"unknown labeler {name!r}; valid: {list(LABELERS)}")
     raw = load_yaml(name, config_path)
     raw.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    section = {"gripper": "heuristic", "vlm": "gripper"}.get(name)
+    if gripper is not None and section is not None:
+        thresholds = dict(raw.get(section) or {})
+        thresholds.setdefault("closed_width", gripper.empty_closed)
+        thresholds.setdefault("open_width", gripper.open_threshold)
+        raw[section] = thresholds
     where = f"labeler {name}"
     if name == "sim":
         return build(SimLabeler, raw, where)

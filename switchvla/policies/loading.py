@@ -26,6 +26,7 @@ import logging
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from robots.pinocchio_model import RobotKinematics
@@ -228,7 +229,8 @@ def regrasp(config: AppConfig) -> Regrasp | None:
         picked_objects(config.tasks),
         RobotKinematics(robot, config.scene.world_from_table),
         robot.gripper_indices,
-        robot.command_upper[robot.gripper_indices],
+        np.full(robot.n_arms, robot.gripper_range[1]),
+        np.full(robot.n_arms, robot.gripper_range[0]),
     )
 
 

@@ -69,7 +69,9 @@ class Regrasp(Addition):
 
     `picked`: the objects a hand picks (pick-and-place targets); `kinematics`: the robot's
     model, for its TCPs; `gripper_indices` / `gripper_open`: each arm's gripper entry of the
-    joints and the action, and its fully open command. The policy must be `Replanning`."""
+    joints and the action, and its fully open command; `gripper_closed`: its closed command
+    (the gripper config's, 0 for the Panda), from which `empty_m` and `open_fraction` count.
+    The policy must be `Replanning`."""
 
     name = "regrasp"
 
@@ -80,12 +82,15 @@ class Regrasp(Addition):
         kinematics: RobotKinematics,
         gripper_indices: list[int],
         gripper_open: np.ndarray,
+        gripper_closed: np.ndarray | None = None,
     ) -> None:
         self.settings = settings
         self.picked = tuple(picked)
         self.kinematics = kinematics
         self.gripper_indices = list(gripper_indices)
         self.gripper_open = np.asarray(gripper_open, dtype=float)
+        closed = np.zeros_like(self.gripper_open) if gripper_closed is None else gripper_closed
+        self.gripper_closed = np.asarray(closed, dtype=float)
         self.reset()
 
     def reset(self) -> None:
@@ -113,7 +118,8 @@ class Regrasp(Addition):
         for k, (arm, g) in enumerate(zip(self.arms, self.gripper_indices, strict=True)):
             if not arm.reopening:
                 near = len(objects) and np.linalg.norm(objects - tcps[k], axis=1).min() < s.near_m
-                empty = joints[g] < s.empty_m and action[g] < s.empty_m and near
+                closed = self.gripper_closed[k]
+                empty = joints[g] - closed < s.empty_m and action[g] - closed < s.empty_m and near
                 arm.empty_steps = arm.empty_steps + 1 if empty else 0
                 if arm.empty_steps >= s.confirm_steps and self.retries < s.max_retries:
                     arm.reopening, arm.open_steps, arm.empty_steps = True, 0, 0
@@ -123,7 +129,8 @@ class Regrasp(Addition):
             if arm.reopening:
                 action[g] = self.gripper_open[k]
                 policy.interrupt(drop_queued=False, contact=0.0)
-                if joints[g] >= s.open_fraction * self.gripper_open[k]:
+                span = self.gripper_open[k] - self.gripper_closed[k]
+                if joints[g] >= self.gripper_closed[k] + s.open_fraction * span:
                     arm.open_steps += 1
                 if arm.open_steps >= s.open_steps:  # open: the policy approaches anew
                     arm.reopening = False

@@ -21,8 +21,8 @@ def test_command_layout_is_left_arm_right_arm_then_grippers(robot_config):
 
 def test_missing_or_wrong_fields_are_named():
     raw = compose_config()["robot"]
-    broken = dict(raw)
-    del broken["hand_frame"]
+    broken = dict(raw, gripper=dict(raw["gripper"]))
+    del broken["gripper"]["hand_frame"]
     with pytest.raises(ValueError, match="hand_frame"):
         RobotConfig.from_dict(broken)
     wrong = dict(raw, arm_joints=[*raw["arm_joints"][:-1], "no_such_joint"])
