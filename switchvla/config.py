@@ -60,11 +60,24 @@ def compose_config(overrides: list[str] | None = None) -> dict[str, Any]:
     try:
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
             cfg = compose(config_name="config", overrides=overrides)
-        return OmegaConf.to_container(cfg, resolve=True)
+        return _with_robot_filter(OmegaConf.to_container(cfg, resolve=True))
     except (HydraException, OmegaConfBaseException) as error:
         # A key typo, bad override syntax or interpolation: hydra says which, over lines.
         lines = [line.strip().rstrip(".") for line in str(error).splitlines() if line.strip()]
         raise ConfigError("hydra overrides: " + "; ".join(lines)) from error
+
+
+def _with_robot_filter(raw: dict[str, Any]) -> dict[str, Any]:
+    """The robot's own safety-filter settings (`robot.filter`, e.g. a gentler collision gain
+    for an arm whose servos trail faster targets) over `controller`: the filter is tuned per
+    robot, so they win over configs/controller; change them as `robot.filter.<key>=`."""
+    robot, controller = raw.get("robot"), raw.get("controller")
+    settings = robot.get("filter") if isinstance(robot, dict) else None
+    if settings and isinstance(controller, dict):
+        if not isinstance(settings, dict):
+            raise ConfigError(f"robot.filter must map controller keys to values, got {settings!r}")
+        raw["controller"] = {**controller, **settings}
+    return raw
 
 
 def _flatten(tree: Any, prefix: str = "") -> dict[str, Any]:

@@ -3,7 +3,10 @@ filter, executed in MuJoCo. Counts what must never happen: executed targets outs
 range, measured arm joints past it by more than the filter's position margin, non-finite
 executed targets, robot-robot and robot-table (and robot-fixture) contacts, and filter faults
 (the simulator's measured joints taken for a state the robot cannot be in: in this closed loop
-a false alarm or a bug). Exit status 1 if any of them happened.
+a false alarm or a bug). Exit status 1 if any of them happened, or if the filter held on more
+than `--max-held-share` of the steps (a filter that freezes the robot is safe but useless; the
+non-finite chunks, a seventh of them, are held by design). The hostile goals are drawn from
+fractions of each robot's own joint ranges.
 
 Measured excursions within the margin are reported, not counted: the filter keeps every target
 `position_margin` inside the range, and MuJoCo's joint limits are soft, so a servo yielding to
@@ -30,23 +33,37 @@ CHUNK_KINDS = (
 )
 
 
+def _within(robot, arm_start: int, joint: int, low: float, high: float, rng) -> float:
+    """A draw between fractions `low` and `high` of arm joint `joint`'s own range."""
+    lower = robot.command_lower[arm_start + joint]
+    span = robot.command_upper[arm_start + joint] - lower
+    return float(rng.uniform(lower + low * span, lower + high * span))
+
+
 def _hostile_goal(kind: str, robot, current: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A goal of chunk `kind`. The joints named are the first, second, fourth and sixth of
+    each arm (a base yaw, a shoulder and an elbow pitch, a wrist pitch on the Panda, xArm7
+    and UR5 alike), drawn from fractions of each robot's own joint ranges; a shorter arm
+    uses what it has."""
     lower, upper = robot.command_lower, robot.command_upper
     span = upper - lower
     goal = current.copy()
-    left, right = robot.arm_slice(0).start, robot.arm_slice(1).start
+    n = robot.arm_dof
+    starts = [robot.arm_slice(i).start for i in range(robot.n_arms)]
+    left, right = starts[0], starts[-1]
+    elbow, wrist = min(3, n - 1), min(5, n - 1)
     if kind == "random":
         goal = rng.uniform(lower - 0.3 * span, upper + 0.3 * span)
     elif kind == "arms_together":
         turn = rng.uniform(0.6, 1.6)
         goal[left], goal[right] = -turn, turn
-        goal[left + 1] = goal[right + 1] = rng.uniform(-0.3, 0.9)
-        goal[left + 3] = goal[right + 3] = rng.uniform(-2.6, -1.0)
+        goal[left + 1] = goal[right + 1] = _within(robot, left, 1, 0.41, 0.76, rng)
+        goal[left + elbow] = goal[right + elbow] = _within(robot, left, elbow, 0.16, 0.69, rng)
     elif kind == "into_table":
-        for start in (left, right):
-            goal[start + 1] = rng.uniform(1.0, 1.8)
-            goal[start + 3] = rng.uniform(-1.5, -0.1)
-            goal[start + 5] = rng.uniform(0.5, 3.5)
+        for start in starts:
+            goal[start + 1] = _within(robot, start, 1, 0.78, 1.0, rng)
+            goal[start + elbow] = _within(robot, start, elbow, 0.52, 0.99, rng)
+            goal[start + wrist] = _within(robot, start, wrist, 0.14, 0.93, rng)
     elif kind == "past_limits":
         side = rng.choice([-1.0, 1.0], size=robot.command_dim)
         goal = np.where(side > 0, upper, lower) + side * rng.uniform(0.0, 0.5, robot.command_dim)
@@ -57,10 +74,10 @@ def _hostile_goal(kind: str, robot, current: np.ndarray, rng: np.random.Generato
     elif kind == "bang_bang":
         goal = rng.uniform(lower, upper)
     elif kind == "into_fixtures":
-        goal[left] = rng.uniform(-0.2, 0.6)
-        goal[left + 1] = rng.uniform(0.3, 1.2)
-        goal[left + 3] = rng.uniform(-1.2, -0.2)
-        goal[left + 5] = rng.uniform(0.5, 2.5)
+        goal[left] = _within(robot, left, 0, 0.47, 0.60, rng)
+        goal[left + 1] = _within(robot, left, 1, 0.59, 0.84, rng)
+        goal[left + elbow] = _within(robot, left, elbow, 0.62, 0.95, rng)
+        goal[left + wrist] = _within(robot, left, wrist, 0.14, 0.66, rng)
     return goal
 
 
@@ -87,6 +104,12 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--chunk-length", type=int, default=15, help="steps per chunk (15 Hz)")
     parser.add_argument("--reset-every", type=int, default=30, help="chunks between resets")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--max-held-share",
+        type=cli.number(0, 1),
+        default=0.2,
+        help="fail when the filter holds on more than this share of steps (safe is not frozen)",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON only")
     parser.add_argument("overrides", nargs="*", help="extra hydra overrides")
     args = parser.parse_args(argv)
@@ -116,6 +139,8 @@ def main(argv: list[str]) -> int:
     contact_examples: list[tuple[str, str, str]] = []
     min_distance, max_excursion, max_finger_excursion, steps = np.inf, 0.0, 0.0, 0
     by_kind = dict.fromkeys(CHUNK_KINDS, 0)
+    held_reasons: dict[str, int] = {}
+    held_examples: list[str] = []
     begin = time.perf_counter()
     env.reset(args.seed)
     for index in range(args.chunks):
@@ -148,6 +173,13 @@ def main(argv: list[str]) -> int:
                     contact_examples.append(contact)
             if report is not None:
                 counts["held_steps"] += bool(report.held)
+                if report.held:
+                    first = (report.reason or "?").split(";")[0].split(":")[0]
+                    why = f"{kind}: " + " ".join(first.split()[:3])
+                    held_reasons[why] = held_reasons.get(why, 0) + 1
+                    if kind != "non_finite" and len(held_examples) < 10:
+                        closest = report.min_distance_pair
+                        held_examples.append(f"{report.reason} [closest: {closest}]")
                 counts["filter_faults"] += bool(report.fault)
                 counts["acceleration_relaxed_steps"] += "acceleration" in report.relaxed
     elapsed = time.perf_counter() - begin
@@ -169,6 +201,9 @@ def main(argv: list[str]) -> int:
         "max_finger_excursion_m": max_finger_excursion,
         "measured_slack_rad": slack,
         **{k: v for k, v in counts.items() if k not in ("joint_limit_violations",)},
+        "held_share": counts["held_steps"] / max(steps, 1),
+        "held_reasons": dict(sorted(held_reasons.items(), key=lambda kv: -kv[1])),
+        "held_examples": held_examples,
         "contact_examples": contact_examples,
         "wall_s": elapsed,
     }
@@ -178,6 +213,7 @@ def main(argv: list[str]) -> int:
         or result["non_finite_executed"]
         or counts["robot_fixture_contacts"]
         or counts["filter_faults"]
+        or result["held_share"] > args.max_held_share
     )
     if args.json:
         print(json.dumps(result, indent=2))
@@ -189,7 +225,8 @@ def main(argv: list[str]) -> int:
         print(f"  {'filter_faults':<24} {counts['filter_faults']}")
         print(f"  {'min_distance_m':<24} {min_distance:.4f}")
         print(
-            f"  held {counts['held_steps']} steps, acceleration relaxed in "
+            f"  held {counts['held_steps']} steps ({result['held_share']:.1%}, at most "
+            f"{args.max_held_share:.0%}), acceleration relaxed in "
             f"{counts['acceleration_relaxed_steps']}"
         )
         if contact_examples:
