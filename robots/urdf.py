@@ -51,9 +51,7 @@ def resolve_package_uris(text: str, share_root: Path) -> str:
 def resolve_named_package_uris(text: str) -> str:
     """Replace each `package://<name>/...` by the installed share folder of `<name>`: a
     description outside a package (under configs/robot/assets) may still use package meshes."""
-    return re.sub(
-        r"package://([^/\"']+)/", lambda m: f"{package_share_dir(m.group(1))}/", text
-    )
+    return re.sub(r"package://([^/\"']+)/", lambda m: f"{package_share_dir(m.group(1))}/", text)
 
 
 def description_path(path: str, package: str | None, where: str) -> Path:

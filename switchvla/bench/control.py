@@ -36,14 +36,16 @@ from switchvla.bench.timing import summary, time_calls
 #: The latency targets: p99 (ms) of a filter step idle and with a competing process.
 LATENCY_TARGETS_MS = {"idle": 2.0, "competing": 5.0}
 
-#: Joint 1 of the left (right) arm turned by -(+) this: hands 3.8 cm apart, rows active.
+#: Joint 1 of the first (last) arm turned by -(+) this: the Panda's hands 3.8 cm apart, rows
+#: active.
 NEAR_TURN = 0.4
 
 
 def _near_command(robot) -> np.ndarray:
+    """Home with the first and last arms (left and right of a pair) turned towards each other."""
     command = robot.home_command.copy()
     command[robot.arm_slice(0).start] = -NEAR_TURN
-    command[robot.arm_slice(1).start] = NEAR_TURN
+    command[robot.arm_slice(robot.n_arms - 1).start] = NEAR_TURN
     return command
 
 
@@ -60,7 +62,7 @@ def _proposals(
         proposal = start + offsets[i]
         if i % push_every == 0:
             proposal[robot.arm_slice(0).start] -= 0.3
-            proposal[robot.arm_slice(1).start] += 0.3
+            proposal[robot.arm_slice(robot.n_arms - 1).start] += 0.3
         proposals.append(proposal)
     return proposals
 

@@ -21,7 +21,7 @@ import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5py
 import numpy as np
@@ -37,6 +37,9 @@ from switchvla.data.lerobot_writer import DatasetWriter
 from switchvla.data.spec import DatasetSpec
 from switchvla.labeling.base import gripper_column
 from switchvla.labeling.gripper import GripperHeuristic
+
+if TYPE_CHECKING:
+    from robots.description import RobotConfig
 
 OBS_NAMES = {
     "top": ("agentview_rgb", "agentview_image"),
@@ -58,7 +61,21 @@ class ImportOptions:
     task: str | None = None  # default: derived from the instruction
     target: str = "object"  # the VLM labeler's target; LIBERO files do not name one
     flip_images: bool = False  # LIBERO renders upside down: True turns images 180 degrees
+    open_width: float = OPEN_WIDTH  # the layout's gripper command when open (source: Panda)
     gripper: GripperHeuristic = field(default_factory=GripperHeuristic)
+
+    @staticmethod
+    def for_robot(robot: RobotConfig, **fields: Any) -> ImportOptions:
+        """Options whose layout is `robot`'s: its command names, arms, the home pose for the
+        idle arm and its gripper's open command (`fields` on top). The source's arm must
+        have as many joints as the robot's."""
+        values: dict[str, Any] = {
+            "joint_names": tuple(robot.command_names),
+            "arms": tuple(a.name for a in robot.arms),
+            "idle_pose": tuple(robot.home_arm),
+            "open_width": robot.gripper_range[1],
+        }
+        return ImportOptions(**{**values, **fields})
 
 
 def _natural_key(name: str) -> tuple:
@@ -116,22 +133,28 @@ def convert_demo(file: h5py.File, name: str, options: ImportOptions, path: Path)
     top = _first(obs, OBS_NAMES["top"], path, name)
     wrist = _first(obs, OBS_NAMES["wrist"], path, name)
     length = len(joints)
-    if not (len(width) == len(actions) == len(top) == len(wrist) == length) or joints.shape[1] != 7:
-        raise DatasetError(path, f"data/{name}: inconsistent lengths or joints {joints.shape}")
-
     n = len(options.joint_names)
     arm_index = options.arms.index(options.arm)
-    arm_dof = (n - len(options.arms)) // len(options.arms)
+    arm_dof = (n - len(options.arms)) // len(options.arms)  # the layout's joints per arm
+    if (
+        not (len(width) == len(actions) == len(top) == len(wrist) == length)
+        or joints.shape[1] != arm_dof
+    ):
+        raise DatasetError(
+            path,
+            f"data/{name}: inconsistent lengths or joints {joints.shape} (the layout has "
+            f"{arm_dof} joints per arm)",
+        )
     idle = np.zeros(arm_dof) if options.idle_pose is None else np.asarray(options.idle_pose)
     state = np.zeros((length, n), dtype=np.float32)
     for a in range(len(options.arms)):
         state[:, a * arm_dof : (a + 1) * arm_dof] = idle
-    state[:, n - len(options.arms) :] = OPEN_WIDTH
-    state[:, arm_index * arm_dof : arm_index * arm_dof + 7] = joints
+    state[:, n - len(options.arms) :] = options.open_width
+    state[:, arm_index * arm_dof : (arm_index + 1) * arm_dof] = joints
     column = gripper_column(options.arm, n, options.arms)
     state[:, column] = width
     action = np.concatenate([state[1:], state[-1:]], axis=0)
-    action[:, column] = np.where(actions[:, -1] < 0, OPEN_WIDTH, 0.0)
+    action[:, column] = np.where(actions[:, -1] < 0, options.open_width, 0.0)
 
     held = options.gripper.holding(state[:, column], action[:, column]).astype(np.int8)
     phase = np.full(length, PHASE_PRE_CONTACT, dtype=np.int8)

@@ -48,32 +48,39 @@ def synthetic_episode(
     held_width: float = 0.02,
     segment: tuple[int, int] | None = None,
     fps: float = 15.0,
+    joint_names: tuple[str, ...] = JOINT_NAMES,
+    open_width: float = OPEN_WIDTH,
 ) -> EpisodeRecord:
-    """An episode whose acting arm holds `target` during `segment` (default: the middle third)."""
+    """An episode whose acting arm holds `target` during `segment` (default: the middle third).
+
+    `joint_names` / `open_width`: the command layout (2n arm joints, then one gripper per arm)
+    and the open gripper command; the dual Panda's by default, `RobotConfig.command_names` and
+    `gripper_range[1]` for another robot."""
     rng = np.random.default_rng(seed)
     start, stop = segment if segment is not None else contact_segment(length)
     contact = np.zeros(length, dtype=np.int8)
     contact[start:stop] = 1
     arm_index = ARMS.index(arm)
-    gripper = len(JOINT_NAMES) - len(ARMS) + arm_index
+    arm_values = len(joint_names) - len(ARMS)
+    gripper = arm_values + arm_index
 
-    state = np.zeros((length, len(JOINT_NAMES)), dtype=np.float32)
+    state = np.zeros((length, len(joint_names)), dtype=np.float32)
     t = np.linspace(0.0, 1.0, length, dtype=np.float32)
-    for j in range(14):
+    for j in range(arm_values):
         state[:, j] = 0.1 * (j + 1) * np.sin(2 * np.pi * t + j) + 0.01 * rng.standard_normal(length)
-    state[:, 14:] = OPEN_WIDTH
-    width = np.full(length, OPEN_WIDTH, dtype=np.float32)
+    state[:, arm_values:] = open_width
+    width = np.full(length, open_width, dtype=np.float32)
     closing = max(start - 3, 0)
-    width[closing:start] = np.linspace(OPEN_WIDTH, held_width, start - closing + 1)[1:]
+    width[closing:start] = np.linspace(open_width, held_width, start - closing + 1)[1:]
     width[start:stop] = held_width
-    width[stop : stop + 3] = np.linspace(held_width, OPEN_WIDTH, 4)[
+    width[stop : stop + 3] = np.linspace(held_width, open_width, 4)[
         1 : 1 + len(width[stop : stop + 3])
     ]
     state[:, gripper] = width
     action = np.roll(state, -1, axis=0)
     action[-1] = state[-1]
     action[closing:stop, gripper] = 0.0  # commanded closed: the object blocks the fingers
-    action[stop:, gripper] = OPEN_WIDTH
+    action[stop:, gripper] = open_width
 
     height, width_px = image_size
     images = {}
@@ -114,12 +121,15 @@ def synthetic_episode(
 
 
 def write_synthetic_dataset(
-    root: str | Path, episodes: list[EpisodeRecord], **spec_fields: Any
+    root: str | Path,
+    episodes: list[EpisodeRecord],
+    joint_names: tuple[str, ...] = JOINT_NAMES,
+    **spec_fields: Any,
 ) -> Path:
     """A dataset folder holding `episodes` (spec taken from the first, `spec_fields` on top,
-    e.g. `wrist_camera`); returns its path."""
+    e.g. `wrist_camera`, or `robot_type` with another robot's `joint_names`); returns its path."""
 
-    spec = DatasetSpec.for_episode(episodes[0], JOINT_NAMES, arm_names=ARMS, **spec_fields)
+    spec = DatasetSpec.for_episode(episodes[0], joint_names, arm_names=ARMS, **spec_fields)
     with DatasetWriter(root, spec) as writer:
         for episode in episodes:
             writer.write_episode(episode)

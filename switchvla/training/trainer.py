@@ -134,11 +134,16 @@ class TrainSettings:
 
 
 def model_config_from(
-    policy: dict[str, Any], object_names: list[str], gripper_dims: list[int] | None = None
+    policy: dict[str, Any],
+    object_names: list[str],
+    gripper_dims: list[int] | None = None,
+    command_dim: int | None = None,
 ) -> SwitchVLAConfig:
     """The policy group's preset + overrides + variant flags as one `SwitchVLAConfig`;
     `gripper_dims` stay absolute with `relative_actions` (and are not recorded without it, so
-    the config of an absolute run matches checkpoints from before the option: `init_from`)."""
+    the config of an absolute run matches checkpoints from before the option: `init_from`);
+    `command_dim`: the robot's command size (2n + 2), the model's action and state size unless
+    `model_overrides` set them (the presets' 16 is the dual Panda's)."""
     weights = policy.get("loss_weights") or {}
     relative = bool(policy.get("relative_actions", False))
     overrides = dict(policy.get("model_overrides") or {})
@@ -157,6 +162,9 @@ def model_config_from(
     )
     if overrides["observation"] == "state" or overrides["object_position_loss_weight"] > 0:
         overrides["object_names"] = list(object_names)
+    if command_dim is not None:
+        overrides.setdefault("action_dim", int(command_dim))
+        overrides.setdefault("state_dim", int(command_dim))
     return make_config(str(policy["model"]), **overrides)
 
 
@@ -368,8 +376,8 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     scene = str(raw["scene"]["name"])
     if scene not in union.scenes:
         raise ConfigError(f"scene={scene} but dataset {raw['dataset']} holds scenes {union.scenes}")
-    grippers = RobotConfig.from_dict(raw["robot"]).gripper_indices
-    config = model_config_from(policy_raw, object_names, grippers)
+    robot = RobotConfig.from_dict(raw["robot"])
+    config = model_config_from(policy_raw, object_names, robot.gripper_indices, robot.command_dim)
     limits = path_limits(raw)
     if process.main:
         run_dir.mkdir(parents=True, exist_ok=True)
