@@ -213,3 +213,14 @@ class RobotKinematics:
         self.forward(command)
         pin.computeDistances(self.geometry, self.geometry_data)
         return np.array([r.min_distance for r in self.geometry_data.distanceResults])
+
+
+def home_overlaps(kinematics: RobotKinematics) -> list[str]:
+    """The checked pairs whose capsules touch or overlap at the robot's home pose, as
+    "first~second (d mm)": a home pose the controller would hold at from the first step."""
+    distances = kinematics.distances(kinematics.config.home_command)
+    return [
+        f"{pair.first}~{pair.second} ({1000 * d:.1f} mm)"
+        for pair, d in zip(kinematics.pairs, distances, strict=True)
+        if d <= 0.0
+    ]

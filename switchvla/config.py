@@ -6,6 +6,7 @@ the field and the valid choices.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Callable
@@ -211,6 +212,7 @@ def load_config(overrides: list[str] | None = None) -> AppConfig:
             raise ConfigError(f"{group} must be a config group, got {raw.get(group)!r}")
     robot = _typed("robot", RobotConfig.from_dict, raw["robot"])
     scene = _typed("scene", SceneConfig.from_dict, raw["scene"])
+    _check_home(robot, scene, raw)
     controller = raw.get("controller", {})
     _typed("controller", _check_controller, controller)
     seed = raw.get("seed", 0)
@@ -231,6 +233,30 @@ def load_config(overrides: list[str] | None = None) -> AppConfig:
         output_dir=str(raw.get("output_dir", "outputs")),
         raw=raw,
     )
+
+
+_HOMES_CHECKED: set[str] = set()
+
+
+def _check_home(robot: RobotConfig, scene: SceneConfig, raw: dict[str, Any]) -> None:
+    """The robot's home pose is collision-free in the controller's model of this scene (self,
+    arm-arm, table and fixtures), else a one-line error naming the overlapping pairs. Checked
+    once per robot and scene config in a process (building the capsule model takes ~0.2 s)."""
+    key = json.dumps([raw["robot"], raw["scene"]], sort_keys=True, default=str)
+    if key in _HOMES_CHECKED:
+        return
+    from robots.pinocchio_model import RobotKinematics, home_overlaps
+
+    kinematics = RobotKinematics(robot, scene.world_from_table, scene.obstacles())
+    overlaps = home_overlaps(kinematics)
+    if overlaps:
+        more = f" and {len(overlaps) - 6} more" if len(overlaps) > 6 else ""
+        raise ConfigError(
+            f"robot.home_arm of {robot.name!r} is not collision-free in scene {scene.name!r}: "
+            f"{', '.join(overlaps[:6])}{more}; move the home pose or mounts, or list a pair "
+            "that overlaps at every configuration in robot.collision.extra_disabled_pairs"
+        )
+    _HOMES_CHECKED.add(key)
 
 
 def _check_controller(raw: dict[str, Any]) -> None:
