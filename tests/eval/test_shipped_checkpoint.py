@@ -28,6 +28,18 @@ ROOT = Path(__file__).resolve().parents[2]
 SCENES = ("workstation1", "workstation2")
 
 
+#: Robot keys a shipped config.yaml records at the top level and the robot file now keeps
+#: under `gripper:` (same values).
+MOVED_INTO_GRIPPER = ("finger_links", "hand_frame", "tcp_frame")
+
+
+def _subset(made, recorded):
+    """`made` limited to the keys `recorded` has, for dicts (sections gained keys since)."""
+    if isinstance(made, dict) and isinstance(recorded, dict):
+        return {key: _subset(made.get(key), value) for key, value in recorded.items()}
+    return made
+
+
 @pytest.mark.parametrize("scene", SCENES)
 def test_the_recipe_trains_the_shipped_checkpoint_with_its_recorded_configuration(scene):
     """The recipe is the record: its continuation stage composes the configuration the shipped
@@ -40,8 +52,10 @@ def test_the_recipe_trains_the_shipped_checkpoint_with_its_recorded_configuratio
     shipped = yaml.safe_load((ROOT / "checkpoints" / scene / "config.yaml").read_text())
     for section in ("robot", "scene", "sim", "policy", "train", "dataset", "seed"):
         recorded, made = shipped[section], composed[section]
+        if section == "robot":  # the gripper's frames and fingers moved into its own section
+            made = dict(made, **{key: made["gripper"][key] for key in MOVED_INTO_GRIPPER})
         if isinstance(recorded, dict):
-            made = {key: made[key] for key in recorded}
+            made = {key: _subset(made[key], recorded[key]) for key in recorded}
         if section == "train":
             for key in ("run_dir", "init_from"):
                 recorded, made = dict(recorded, **{key: None}), dict(made, **{key: None})
