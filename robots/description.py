@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from robots.identity import RobotIdentity, command_layout
 from robots.transforms import pose_matrix
 from robots.urdf import (
     JointLimits,
@@ -464,9 +465,14 @@ class RobotConfig:
 
     @cached_property
     def command_names(self) -> tuple[str, ...]:
-        arms = [arm.prefix + j for arm in self.arms for j in self.arm_joints]
-        grippers = [arm.prefix + self.gripper.joint for arm in self.arms]
-        return tuple(arms + grippers)
+        return command_layout(
+            [arm.prefix for arm in self.arms], self.arm_joints, self.gripper.joint
+        )
+
+    @cached_property
+    def identity(self) -> RobotIdentity:
+        """What datasets and checkpoints record of this robot (`robots.identity`)."""
+        return RobotIdentity.from_config(self)
 
     def arm_index(self, name: str) -> int:
         for index, arm in enumerate(self.arms):
