@@ -104,14 +104,16 @@ def _record(job: tuple[str, int]):
 
 
 def dataset_spec(episode, config):
-    """The spec of a dataset whose first episode is `episode`, recorded with `config`'s robot,
-    wrist camera and top camera (what `ship` and the frame caches read back)."""
+    """The spec of a dataset whose first episode is `episode`, recorded with `config`'s robot
+    (its identity too), wrist camera and top camera (what `ship` and the frame caches read
+    back)."""
     from switchvla.data.spec import DatasetSpec
 
     return DatasetSpec.for_episode(
         episode,
         config.robot.command_names,
         robot_type=config.robot.name,
+        robot=config.robot.identity.to_dict(),
         arm_names=tuple(a.name for a in config.robot.arms),
         wrist_camera=config.robot.wrist_camera.to_dict(),
         top_camera=config.scene.top_camera.to_dict(),

@@ -7,6 +7,10 @@ append episodes rendered or driven differently. Reopening a dataset with a diffe
 `SpecMismatchError` naming each differing field with both values. A field the stored spec
 leaves unrecorded (None, or a recording key it lacks: datasets written before it was recorded)
 is not compared, since nothing says what the old episodes used.
+
+The `robot` is the identity of the robot the episodes were recorded on (`robots.identity`):
+its name, command names, arm mounts and gripper units. `robot_type` (LeRobot's `info.json`
+field) stays its name; a resumed dataset compares the identity field by field.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from robots.description import CameraMount
+from robots.identity import RobotIdentity
 from switchvla.data.episode import EpisodeRecord
 from switchvla.data.layout import MAX_CHUNKS_SIZE, image_key
 from switchvla.sim.scene_config import CameraConfig
@@ -52,6 +57,9 @@ class DatasetSpec:
     #: or `--noise-sigma` (`switchvla.expert.recording`); None: not recorded (datasets written
     #: before it was, or by tools that record none).
     recording: dict[str, Any] | None = None
+    #: The identity of the robot the episodes were recorded on (`RobotIdentity.to_dict`);
+    #: None: not recorded (datasets written before it was, or by tools that know no robot).
+    robot: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         for name in ("joint_names", "cameras", "object_names", "arm_names"):
@@ -70,6 +78,12 @@ class DatasetSpec:
             except (TypeError, ValueError) as error:
                 raise ValueError(f"dataset spec recording invalid: {error}") from None
             object.__setattr__(self, "recording", record)
+        if self.robot is not None:
+            try:
+                identity = RobotIdentity.from_dict(dict(self.robot)).to_dict()
+            except (TypeError, ValueError) as error:
+                raise ValueError(f"dataset spec robot invalid: {error}") from None
+            object.__setattr__(self, "robot", identity)
         self.validate()
 
     def validate(self) -> None:
@@ -96,6 +110,21 @@ class DatasetSpec:
             raise ValueError(
                 f"dataset spec chunks_size {self.chunks_size} not in 1..{MAX_CHUNKS_SIZE}"
             )
+        if self.robot is not None:  # one robot, described twice: the two must agree
+            if self.robot["name"] != self.robot_type:
+                raise ValueError(
+                    f"dataset spec robot {self.robot['name']!r} but robot_type {self.robot_type!r}"
+                )
+            if tuple(self.robot["joint_names"]) != self.joint_names:
+                raise ValueError(
+                    f"dataset spec robot joint_names {self.robot['joint_names']} differ from "
+                    f"joint_names {list(self.joint_names)}"
+                )
+
+    @property
+    def identity(self) -> RobotIdentity | None:
+        """The recorded robot identity; None when the dataset does not record one."""
+        return None if self.robot is None else RobotIdentity.from_dict(self.robot)
 
     @staticmethod
     def for_episode(
@@ -130,12 +159,23 @@ class DatasetSpec:
         return [f.name for f in fields(self) if getattr(self, f.name) != getattr(other, f.name)]
 
     def mismatches(self, other: DatasetSpec) -> list[tuple[str, Any, Any]]:
-        """(field, ours, other's) for each field that differs, the recording key by key;
-        fields and recording keys this (stored) spec does not record are skipped."""
+        """(field, ours, other's) for each field that differs, the recording key by key and
+        the robot identity field by field (`robot.mounts.left.base_xyz`, ...; its name and
+        joint names are `robot_type` and `joint_names`); fields and recording keys this
+        (stored) spec does not record are skipped."""
         found: list[tuple[str, Any, Any]] = []
         for f in fields(self):
             ours, theirs = getattr(self, f.name), getattr(other, f.name)
             if ours is None or ours == theirs:
+                continue
+            if f.name == "robot" and theirs is not None:
+                found.extend(
+                    (f"robot.{name}", a, b)
+                    for name, a, b in RobotIdentity.from_dict(ours).differences(
+                        RobotIdentity.from_dict(theirs)
+                    )
+                    if name not in ("name", "joint_names")  # listed as robot_type, joint_names
+                )
                 continue
             if f.name != "recording":
                 found.append((f.name, ours, theirs))

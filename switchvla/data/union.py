@@ -52,6 +52,7 @@ class DatasetUnion:
                         f"together must agree on {list(SHARED_FIELDS)}"
                     )
         self.top_cameras  # noqa: B018 -- two views of one scene fail here, not mid-training
+        self._check_robots()
         self.tasks: list[str] = []  # instructions by union task index
         self.task_names: list[str] = []
         self.task_scenes: list[str] = []
@@ -107,9 +108,24 @@ class DatasetUnion:
                 )
         return cameras
 
+    def _check_robots(self) -> None:
+        """Datasets trained together come from one robot: the identities they record must
+        agree (the joint names already do; mounts and gripper units must too)."""
+        recorded = [r for r in self.readers if r.spec.identity is not None]
+        for reader in recorded[1:]:
+            first = recorded[0]
+            differences = first.spec.identity.differences(reader.spec.identity)
+            if differences:
+                raise ValueError(
+                    f"dataset {reader.root} was recorded on another robot than {first.root} "
+                    f"({', '.join(name for name, _, _ in differences)} differ): datasets "
+                    "trained together must come from one robot"
+                )
+
     @cached_property
     def spec(self) -> DatasetSpec:
-        """The first dataset's spec, with the cameras all share and the objects if all agree."""
+        """The first dataset's spec, with the cameras all share and the objects if all agree;
+        its robot identity only when every dataset records it (else not recorded)."""
         specs = [reader.spec for reader in self.readers]
         cameras = tuple(c for c in specs[0].cameras if all(c in s.cameras for s in specs))
         if not cameras:
@@ -120,6 +136,7 @@ class DatasetUnion:
             scene="+".join(self.scenes),
             cameras=cameras,
             object_names=specs[0].object_names if same_objects else (),
+            robot=specs[0].robot if all(s.robot is not None for s in specs) else None,
         )
 
     @cached_property

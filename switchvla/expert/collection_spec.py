@@ -17,6 +17,9 @@ Not in it: `--seed-base`, `--tasks`, `--episodes-per-task`, `--workers`, `--max-
 They choose which and how many episodes, not how one is made; episodes are keyed by (task,
 seed), so another seed base adds other seeds of the same distribution and never a duplicate.
 
+The spec also holds the robot's identity (name, command names, arm mounts, gripper units;
+`robots.identity`), which the writer compares for every dataset, collected or not.
+
 Datasets created before the recording was stored hold only the layout (scene, cameras, image
 size, rate, wrist and top camera, compared by the writer) and, in their episodes' extras, the
 noise and start-state options (`legacy_mismatches`); nothing else about them can be checked.
@@ -89,6 +92,7 @@ def collection_spec(config: AppConfig, options: CollectOptions) -> DatasetSpec:
         arm_names=tuple(arm.name for arm in config.robot.arms),
         fps=int(round(config.sim.control_hz)),
         robot_type=config.robot.name,
+        robot=config.robot.identity.to_dict(),
         wrist_camera=config.robot.wrist_camera.to_dict(),
         top_camera=config.scene.top_camera.to_dict(),
         recording=recording(config, options),
