@@ -3,7 +3,7 @@
 A policy checkpoint is a folder (a shipped one, or a run folder's `checkpoints/`) holding
 
     config.json         model config, normalisation stats, task list, home poses, inference
-                        settings, scene, camera views, step, format and version
+                        settings, scene, camera views, robot identity, step, format and version
     model.safetensors   the EMA weights
 
 and nothing in either is unpickled on load (`checkpoint_files`). A run's `checkpoints/last.pt`
@@ -11,6 +11,11 @@ is the resume file of `python -m switchvla.train` (raw weights, optimizer, step)
 `torch.save` dict the trainer wrote itself on this machine, read back only by the trainer, with
 `torch.load(weights_only=True)`. The old single-file `policy.pt` loads only with
 `allow_pickle=True`; `python -m switchvla.policies.convert DIR` rewrites it as the pair above.
+
+The robot identity (`robots.identity`) says which robot the demonstrations were recorded on;
+`trained_robot` reads it, and for a checkpoint written before identities were, the `robot:`
+section of the training config beside it (`config.yaml` of a shipped or run folder), which is
+what such a checkpoint records of its robot.
 """
 
 from __future__ import annotations
@@ -20,8 +25,10 @@ from pathlib import Path
 from typing import Any
 
 import torch
+import yaml
 
 from robots.description import CameraMount
+from robots.identity import RobotIdentity
 from switchvla.io_utils import atomic_path
 from switchvla.policies.checkpoint_files import (
     CheckpointError,
@@ -64,6 +71,9 @@ class PolicyCheckpoint:
     #: Scene -> its top camera (`CameraConfig.to_dict`) in the training images, for the scenes
     #: whose data recorded one.
     top_cameras: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: The robot the training data was recorded on (`RobotIdentity.to_dict`); None: not
+    #: recorded (checkpoints written before identities were; see `trained_robot`).
+    robot: dict[str, Any] | None = None
 
     @property
     def scenes(self) -> list[str]:
@@ -87,6 +97,8 @@ class PolicyCheckpoint:
             payload["wrist_camera"] = dict(self.wrist_camera)
         if self.top_cameras:
             payload["top_cameras"] = {k: dict(v) for k, v in self.top_cameras.items()}
+        if self.robot is not None:
+            payload["robot"] = dict(self.robot)
         if with_training and self.training is not None:
             payload["training"] = self.training
         return payload
@@ -196,7 +208,44 @@ def _checked(file: Path, payload: Any, version: int) -> PolicyCheckpoint:
         training=payload.get("training"),
         wrist_camera=_wrist_camera(payload.get("wrist_camera"), file),
         top_cameras=_top_cameras(payload.get("top_cameras"), file),
+        robot=_robot(payload.get("robot"), file),
     )
+
+
+def _robot(raw: Any, file: Path) -> dict[str, Any] | None:
+    if raw is None:
+        return None
+    try:
+        return RobotIdentity.from_dict(dict(raw)).to_dict()
+    except (TypeError, ValueError) as error:
+        raise CheckpointError(file, f"bad robot ({error})") from None
+
+
+#: The training config beside a checkpoint's files (shipped folder) or above them (run folder).
+TRAINING_CONFIG = "config.yaml"
+
+
+def training_config(file: Path) -> Path | None:
+    """The resolved training config of the checkpoint `resolve_checkpoint` named, if any."""
+    folder = file.parent.parent if file.parent.name == CHECKPOINT_DIR else file.parent
+    path = folder / TRAINING_CONFIG
+    return path if path.is_file() else None
+
+
+def trained_robot(file: Path, checkpoint: PolicyCheckpoint) -> tuple[RobotIdentity | None, str]:
+    """The identity of the robot the checkpoint was trained on and where it is recorded: its
+    own (`robot` in config.json), else, for a checkpoint written before identities were, its
+    training config's `robot:` section; (None, "") when neither says."""
+    if checkpoint.robot is not None:
+        return RobotIdentity.from_dict(checkpoint.robot), "in the checkpoint"
+    config = training_config(file)
+    if config is None:
+        return None, ""
+    try:
+        section = (yaml.safe_load(config.read_text()) or {}).get("robot")
+        return RobotIdentity.from_section(section), f"in its training {TRAINING_CONFIG}"
+    except (OSError, yaml.YAMLError, AttributeError, ValueError):
+        return None, ""  # not a config this project wrote: nothing recorded
 
 
 def _wrist_camera(raw: Any, file: Path) -> dict[str, Any] | None:

@@ -3,8 +3,11 @@
 `path` is a checkpoint file, a `checkpoints/` folder or a training run folder. Everything the
 policy needs travels in the file (EMA weights, model config, normalisation stats, tasks, home
 poses, inference settings); `config` (the evaluation's AppConfig) is only checked against it:
-robot size, scene, tasks and cameras must agree (a checkpoint of several scenes serves each of
-them), or a `CheckpointError` names the file and what differs. The camera views are part of
+the robot (its identity: name, command names, arm mounts, gripper units; for a checkpoint
+written before identities were, what its training config records, else its command size),
+scene, tasks and cameras must agree (a checkpoint of several scenes serves each of them), and
+an attached pose estimator must have learnt from that robot's data, or a `CheckpointError`
+names the file and what differs. The camera views are part of
 what a policy was trained on: `camera_overrides` turns the checkpoint's recorded wrist mount
 and top camera into config overrides, which the evaluation and the demo apply before they
 build the simulator (an override the user gives for the same field wins, with a warning).
@@ -29,6 +32,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from robots.identity import describe
 from robots.pinocchio_model import RobotKinematics
 from switchvla.config import AppConfig
 from switchvla.policies.checkpoint import (
@@ -38,6 +42,7 @@ from switchvla.policies.checkpoint import (
     load_weights,
     read_checkpoint,
     resolve_checkpoint,
+    trained_robot,
 )
 from switchvla.policies.checkpoint_files import OPT_IN_KEY, opted_in
 from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
@@ -96,6 +101,15 @@ def check_compatible(
 ) -> None:
     model = checkpoint.model_config
     problems = []
+    trained, where = trained_robot(file, checkpoint)
+    robot = config.robot.identity
+    if trained is not None and (differences := trained.differences(robot)):
+        problems.append("trained on another robot: " + describe(differences, where, "now"))
+    if estimator is not None and (differences := estimator.checkpoint.robot_differences(robot)):
+        problems.append(
+            "its pose estimator learnt from another robot's data: "
+            + describe(differences, "in the estimator", "now")
+        )
     dim = config.robot.command_dim
     if model.action_dim != dim or model.state_dim != dim:
         problems.append(

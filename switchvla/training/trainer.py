@@ -44,6 +44,7 @@ from tqdm import tqdm
 from control.safety_filter_config import SafetyFilterConfig
 from control.trajectory import PathLimits
 from robots.description import RobotConfig
+from robots.identity import describe
 from switchvla import cli
 from switchvla.config import compose_config, override_key
 from switchvla.data.errors import DatasetError
@@ -287,6 +288,25 @@ def _without_inference(value: Any) -> Any:
     return value
 
 
+def data_robot(union: DatasetUnion, robot: RobotConfig, dataset: Any) -> dict[str, Any] | None:
+    """The identity the checkpoint records: the datasets' robot, which must be the training
+    config's (the model's command layout, gripper columns and path limits are that robot's);
+    for datasets that record none, the config's robot where its command names are the
+    datasets' columns, else None (nothing says which robot it was)."""
+    recorded = union.spec.identity
+    if recorded is None:
+        same = tuple(robot.command_names) == tuple(union.spec.joint_names)
+        return robot.identity.to_dict() if same else None
+    differences = recorded.differences(robot.identity)
+    if differences:
+        raise ConfigError(
+            f"dataset {dataset} was recorded on another robot than robot={robot.name}: "
+            + describe(differences, "in the dataset", "in the config")
+            + f"; train with robot={recorded.name}"
+        )
+    return recorded.to_dict()
+
+
 def path_limits(raw: dict[str, Any]) -> PathLimits:
     robot = RobotConfig.from_dict(raw["robot"])
     return PathLimits.from_configs(robot, SafetyFilterConfig.from_dict(raw.get("controller")))
@@ -377,6 +397,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     if scene not in union.scenes:
         raise ConfigError(f"scene={scene} but dataset {raw['dataset']} holds scenes {union.scenes}")
     robot = RobotConfig.from_dict(raw["robot"])
+    trained_robot = data_robot(union, robot, raw["dataset"])
     config = model_config_from(policy_raw, object_names, robot.gripper_indices, robot.command_dim)
     limits = path_limits(raw)
     if process.main:
@@ -466,6 +487,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             step=step,
             wrist_camera=data.reader.spec.wrist_camera,
             top_cameras=data.reader.top_cameras,
+            robot=trained_robot,
             inference=inference.to_dict(),
             training={
                 "model": model.state_dict(),
