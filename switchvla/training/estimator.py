@@ -307,6 +307,7 @@ def train(
         "datasets": [str(r) for r in data.union.roots],
         "wrist_camera": data.union.spec.wrist_camera,
         "top_cameras": data.union.top_cameras,
+        "robot": data.union.spec.robot,  # None: the datasets record no robot identity
         "training": asdict(s),
         "train_frames": int(len(data.train)),
     }

@@ -6,8 +6,9 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from robots.identity import describe
 from switchvla.io_utils import atomic_path
-from switchvla.policies.checkpoint import read_checkpoint, resolve_checkpoint
+from switchvla.policies.checkpoint import read_checkpoint, resolve_checkpoint, trained_robot
 from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
     ESTIMATOR_CONFIG,
     ESTIMATOR_FILE,
@@ -25,8 +26,9 @@ ESTIMATOR_SECTION = f"## Pose estimator (`{ESTIMATOR_FILE}`)"
 
 def attach(estimator: Path, policy: Path, dest: Path) -> Path:
     """Copy the state policy's checkpoint folder to `dest` with the estimator's files beside
-    its own; refuses a policy that reads images, or one trained on other camera views. Reads
-    no pickle: an old `policy.pt` or `pose_estimator.pt` is refused (convert it first)."""
+    its own; refuses a policy that reads images, one trained on other camera views, or on
+    another robot than the estimator's data (as far as both record it: `robot_differences`).
+    Reads no pickle: an old `policy.pt` or `pose_estimator.pt` is refused (convert it first)."""
     file = resolve_checkpoint(policy)
     checkpoint = read_checkpoint(file)
     if checkpoint.model_config.observation != "state":
@@ -40,6 +42,18 @@ def attach(estimator: Path, policy: Path, dest: Path) -> Path:
     ]
     if missing:
         raise ValueError(f"{estimator} does not estimate {missing}, which {file} reads")
+    robot, where = trained_robot(file, checkpoint)
+    if robot is not None and (differences := reader.robot_differences(robot)):
+        policy_side = where.replace("the checkpoint", "the policy")
+        raise ValueError(
+            f"{estimator} learnt from another robot's data than {file}: "
+            + describe(differences, "in the estimator", policy_side)
+        )
+    if reader.config.state_dim != checkpoint.model_config.state_dim:
+        raise ValueError(
+            f"{estimator} reads {reader.config.state_dim} joint values, {file} "
+            f"{checkpoint.model_config.state_dim}: they were trained on different robots"
+        )
     seen = reader.provenance.get("wrist_camera")
     if checkpoint.wrist_camera is not None and seen is not None and seen != checkpoint.wrist_camera:
         raise ValueError(

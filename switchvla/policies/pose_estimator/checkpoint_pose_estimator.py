@@ -13,6 +13,7 @@ from typing import Any
 
 import torch
 
+from robots.identity import RobotIdentity
 from switchvla.io_utils import atomic_path
 from switchvla.policies.checkpoint_files import (
     CheckpointError,
@@ -38,7 +39,8 @@ class EstimatorCheckpoint:
     state_stats: NormStats
     pose_stats: NormStats
     step: int = 0
-    #: Where the training images came from: dataset roots, wrist mount, top cameras.
+    #: Where the training images came from: dataset roots, wrist mount, top cameras, and the
+    #: robot's identity (`robot`, absent in estimators trained before it was recorded).
     provenance: dict[str, Any] = field(default_factory=dict)
     report: dict[str, Any] = field(default_factory=dict)  # held-out errors at `step`
     training: dict[str, Any] | None = None  # optimizer and rng (estimator_last.pt only)
@@ -106,10 +108,32 @@ class EstimatorCheckpoint:
         except (KeyError, TypeError, ValueError) as error:
             raise CheckpointError(file, f"bad pose estimator ({error})") from None
 
+    def robot_differences(self, robot: RobotIdentity) -> list[tuple[str, Any, Any]]:
+        """(field, estimator's, `robot`'s) for what differs between the robot whose data the
+        estimator learnt from and `robot`, from what it records: its identity, else (trained
+        before identities were) the robot its kinematics compose (`robot=NAME`) and the size
+        of the joint vector it reads."""
+        recorded = self.provenance.get("robot")
+        if recorded is not None:
+            return RobotIdentity.from_dict(recorded).differences(robot)
+        found: list[tuple[str, Any, Any]] = []
+        name = kinematics_robot(self.config.kinematics)
+        if name is not None and name != robot.name:
+            found.append(("name", name, robot.name))
+        if self.config.state_dim != len(robot.joint_names):
+            found.append(("command_size", self.config.state_dim, len(robot.joint_names)))
+        return found
+
     def build(self) -> PoseEstimator:
         model = PoseEstimator(self.config)
         model.load_state_dict(self.weights)
         return model.eval()
+
+
+def kinematics_robot(kinematics: tuple[str, ...]) -> str | None:
+    """The robot a `robot=NAME` entry of an estimator's kinematics overrides names, if any."""
+    names = [item.partition("=")[2] for item in kinematics if item.startswith("robot=")]
+    return names[-1] if names else None
 
 
 def estimator_weights(path: Path) -> Path:
