@@ -189,8 +189,15 @@ def test_a_demonstration_after_a_missed_grasp_starts_closed_on_nothing_beside_th
         (("--prelude-fraction", "0.5"), [], r"--prelude-fraction: 0\.0 in the dataset, 0\.5 now"),
         ((), ["sim.image_height=96"], r"image_size: \(64, 64\) in the dataset, \(96, 64\) now"),
         ((), ["sim.control_hz=30"], r"sim\.control_hz: 15 in the dataset, 30 now"),
+        ((), ["robot.arms.left.base_xyz=[0.0,0.35,0.0]"],
+         r"robot\.mounts\.left\.base_xyz: \[0\.0, 0\.3, 0\.0\] in the dataset, "
+         r"\[0\.0, 0\.35, 0\.0\] now"),
+        ((), ["robot=dual_xarm7"],
+         r"joint_names: \('left/panda_joint1', .*robot_type: 'dual_panda' in the dataset, "
+         r"'dual_xarm7' now"),
     ],
-    ids=["wrist-camera-mount", "noise", "prelude", "render-size", "control-rate"],
+    ids=["wrist-camera-mount", "noise", "prelude", "render-size", "control-rate", "arm-mount",
+         "robot"],
 )  # fmt: skip
 def test_resuming_with_another_recording_spec_is_refused_naming_each_field(
     one_lemon, extra, overrides, named, capsys
@@ -202,6 +209,7 @@ def test_resuming_with_another_recording_spec_is_refused_naming_each_field(
     assert reader.num_episodes == 1
     assert reader.spec.recording["robot.wrist_camera.rpy"] == [3.14159265, 0.0, -1.5707963]
     assert reader.spec.recording["--noise-sigma"] == 0.0
+    assert reader.spec.robot["name"] == "dual_panda"  # the robot's identity, recorded
     assert resume(one_lemon, episodes="1") == 0  # the dataset's own settings still resume
 
 
