@@ -10,6 +10,7 @@ import pytest
 from switchvla.data.lerobot_reader import DatasetReader
 from switchvla.data.synthetic import synthetic_episode, write_synthetic_dataset
 from switchvla.data.union import DatasetUnion, dataset_roots
+from tests.data.test_resume import PANDA
 from tests.policy.helpers import TASKS, TASKS_WS2, TOP_CAMERA, WRIST_CAMERA, make_dataset
 
 
@@ -100,6 +101,25 @@ def test_datasets_rendered_from_another_wrist_mount_are_refused(two_scenes, tmp_
     assert DatasetReader(other).spec.wrist_camera == mount
     with pytest.raises(ValueError, match=r"wrist_camera .*'fovy': 60.0"):
         DatasetUnion.open([ws1, other])
+
+
+def test_datasets_of_another_robot_are_refused_and_an_unrecorded_one_claims_none(
+    two_scenes, tmp_path
+):
+    ws1, _ = two_scenes
+    small = {"episodes_per_task": 1, "length": 12, "size": 16}
+    panda = make_dataset(tmp_path / "panda", **small, robot=PANDA.to_dict())
+    again = make_dataset(tmp_path / "again", **small, robot=PANDA.to_dict())
+    assert DatasetUnion.open([panda, again]).spec.identity == PANDA
+    assert DatasetUnion.open([ws1, panda]).spec.robot is None  # ws1 records no robot
+    moved = replace(
+        PANDA, mounts=(replace(PANDA.mounts[0], base_rpy=(0.0, 0.0, 0.1)),) + PANDA.mounts[1:]
+    )
+    other = make_dataset(tmp_path / "moved", **small, robot=moved.to_dict())
+    with pytest.raises(
+        ValueError, match=r"recorded on another robot .*\(mounts\.left\.base_rpy differ\)"
+    ):
+        DatasetUnion.open([panda, other])
 
 
 def test_each_scene_keeps_its_top_camera_and_one_scene_has_one(two_scenes, tmp_path):

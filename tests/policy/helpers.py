@@ -44,8 +44,10 @@ def make_dataset(
     tasks=TASKS,
     wrist_camera: dict | None = WRIST_CAMERA,
     top_camera: dict | None = TOP_CAMERA,
+    robot: dict | None = None,
 ) -> Path:
-    """A 4-task dataset of synthetic episodes (the middle third of each in contact)."""
+    """A 4-task dataset of synthetic episodes (the middle third of each in contact); `robot`:
+    the robot identity its spec records (none by default)."""
     episodes = [
         replace(
             synthetic_episode(
@@ -61,4 +63,6 @@ def make_dataset(
         for name, instruction, arm in tasks
         for seed in range(episodes_per_task)
     ]
-    return write_synthetic_dataset(root, episodes, wrist_camera=wrist_camera, top_camera=top_camera)
+    return write_synthetic_dataset(
+        root, episodes, wrist_camera=wrist_camera, top_camera=top_camera, robot=robot
+    )
