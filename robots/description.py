@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from robots.identity import RobotIdentity, command_layout
+from robots.identity import MountIdentity, RobotIdentity, command_layout
 from robots.transforms import pose_matrix
 from robots.urdf import (
     JointLimits,
@@ -472,7 +472,13 @@ class RobotConfig:
     @cached_property
     def identity(self) -> RobotIdentity:
         """What datasets and checkpoints record of this robot (`robots.identity`)."""
-        return RobotIdentity.from_config(self)
+        return RobotIdentity(
+            name=self.name,
+            joint_names=tuple(self.command_names),
+            mounts=tuple(MountIdentity.of(a.name, a.base_xyz, a.base_rpy) for a in self.arms),
+            gripper_joint=self.gripper.joint,
+            gripper_units=self.gripper.command_units,
+        )
 
     def arm_index(self, name: str) -> int:
         for index, arm in enumerate(self.arms):

@@ -16,10 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from robots.description import RobotConfig
+from typing import Any
 
 
 def command_layout(
@@ -38,6 +35,11 @@ class MountIdentity:
     arm: str
     base_xyz: tuple[float, float, float]
     base_rpy: tuple[float, float, float]
+
+    @staticmethod
+    def of(arm: str, base_xyz: Iterable[Any], base_rpy: Iterable[Any]) -> MountIdentity:
+        """An arm's mount from the numbers of a robot config (three of each, as floats)."""
+        return MountIdentity(arm, _triple(base_xyz, "base_xyz"), _triple(base_rpy, "base_rpy"))
 
     def to_dict(self) -> dict[str, list[float]]:
         return {"base_xyz": list(self.base_xyz), "base_rpy": list(self.base_rpy)}
@@ -59,22 +61,6 @@ class RobotIdentity:
     mounts: tuple[MountIdentity, ...]  # in arm order
     gripper_joint: str
     gripper_units: str
-
-    @staticmethod
-    def from_config(robot: RobotConfig) -> RobotIdentity:
-        """The identity of a loaded robot config."""
-        return RobotIdentity(
-            name=robot.name,
-            joint_names=tuple(robot.command_names),
-            mounts=tuple(
-                MountIdentity(
-                    arm.name, _triple(arm.base_xyz, "base_xyz"), _triple(arm.base_rpy, "base_rpy")
-                )
-                for arm in robot.arms
-            ),
-            gripper_joint=robot.gripper.joint,
-            gripper_units=robot.gripper.command_units,
-        )
 
     @staticmethod
     def from_section(raw: Mapping[str, Any]) -> RobotIdentity:
