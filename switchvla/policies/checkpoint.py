@@ -30,7 +30,7 @@ from switchvla.policies.checkpoint_files import (
     write_tensors_and_json,
 )
 from switchvla.policies.common.normalization import NormStats
-from switchvla.policies.switchvla.configuration_switchvla import SwitchVLAConfig
+from switchvla.policies.families import config_from_dict
 from switchvla.policies.task_table import TaskTable
 from switchvla.sim.scene_config import CameraConfig
 
@@ -49,7 +49,9 @@ REQUIRED = ("format", "version", "model_config", "stats", "tasks", "home_poses")
 
 @dataclass
 class PolicyCheckpoint:
-    model_config: SwitchVLAConfig
+    #: A config of any model family (`families`): `model_config.family` in the file, and a
+    #: config without it is SwitchVLA's.
+    model_config: Any
     weights: dict[str, torch.Tensor]  # EMA weights
     stats: dict[str, NormStats]  # "state", "action" (+ "object_poses")
     tasks: TaskTable
@@ -173,7 +175,7 @@ def _checked(file: Path, payload: Any, version: int) -> PolicyCheckpoint:
             f"expected {FORMAT!r} version {version}",
         )
     try:
-        config = SwitchVLAConfig.from_dict(payload["model_config"])
+        config = config_from_dict(dict(payload["model_config"]))
     except (TypeError, ValueError) as error:
         raise CheckpointError(file, f"bad model_config ({error})") from None
     try:

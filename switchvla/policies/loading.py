@@ -13,6 +13,10 @@ policy group) override the checkpoint's. A state-observation checkpoint folder t
 `pose_estimator.safetensors` (`switchvla.training.estimator attach`) loads as a camera policy:
 the estimator's poses replace the simulator's before the policy sees the observation.
 
+The network is of the family the checkpoint's model config names (`families`: SwitchVLA, the
+MT-ACT and Diffusion Policy baselines; a config without the field is SwitchVLA's), and every
+family runs through the same `SwitchVLAPolicy` and run-time additions.
+
 Nothing here unpickles: a checkpoint is `config.json` + `model.safetensors` (`checkpoint`).
 The old `policy.pt` / `pose_estimator.pt` load only with `allow_pickle=True`, or the config key
 `allow_legacy_pickle=true` (`run` and `eval` take it as an override), and then with
@@ -40,6 +44,7 @@ from switchvla.policies.checkpoint import (
     resolve_checkpoint,
 )
 from switchvla.policies.checkpoint_files import OPT_IN_KEY, opted_in
+from switchvla.policies.families import build_model as build_network
 from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
     EstimatorCheckpoint,
     estimator_beside,
@@ -47,7 +52,6 @@ from switchvla.policies.pose_estimator.checkpoint_pose_estimator import (
 )
 from switchvla.policies.pose_estimator.processor_pose_estimator import PoseReader
 from switchvla.policies.recorded_views import TOP_CAMERA_KEY, WRIST_CAMERA_KEY, views_as_overrides
-from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel
 from switchvla.policies.switchvla.policy_switchvla import InferenceSettings, SwitchVLAPolicy
 from switchvla.runtime.additions import Addition, ComposedPolicy
 from switchvla.runtime.estimated_poses import EstimatedPoses
@@ -84,9 +88,10 @@ def policy_files(path: str | Path) -> list[Path]:
     return checkpoint_files(file) + ([] if found is None else estimator_files(found))
 
 
-def build_model(checkpoint: PolicyCheckpoint, file: str | Path) -> SwitchVLAModel:
-    """The network of a checkpoint, its weights loaded (no pretrained download or load)."""
-    model = SwitchVLAModel(checkpoint.model_config, load_pretrained=False)
+def build_model(checkpoint: PolicyCheckpoint, file: str | Path) -> torch.nn.Module:
+    """The network of a checkpoint, of its model family (`families`), its weights loaded (no
+    pretrained download or load)."""
+    model = build_network(checkpoint.model_config, load_pretrained=False)
     load_weights(model, checkpoint.weights, file)
     return model.eval()
 

@@ -324,14 +324,19 @@ def model_card(run: Path, dest_name: str, allow_pickle: bool = False) -> str:
     datasets = dataset_list(config.dataset)
     collections = [collection_settings(d) for d in datasets]
     model = checkpoint.model_config
-    from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel, count_parameters
+    from switchvla.policies.families import build_model
+    from switchvla.policies.switchvla.modeling_switchvla import count_parameters
 
-    params = count_parameters(SwitchVLAModel(model, load_pretrained=False))
+    params = count_parameters(build_model(model, load_pretrained=False))
     variant = {
         "switchvla": "SwitchVLA: previous + current instruction and previous contact in; "
         "contact and behavior heads; trained with the forward/rollback/advance sampler",
         "vla_base_contact": "ablation: contact input and head, no behavior head",
         "vla_base": "the standard VLA baseline: current instruction only",
+        "mt_act": "the MT-ACT baseline (ACT with language conditioning, as RoboAgent): current "
+        "instruction only, forward samples",
+        "diffusion": "the Diffusion Policy baseline (Chi et al.'s 1-D U-Net, language-"
+        "conditioned): current instruction only, forward samples",
     }.get(str(policy.name), str(policy.name))
     if str(policy.name) == "vla_base":
         # A baseline given the switch samples is not the baseline its name promises.
@@ -365,6 +370,7 @@ def model_card(run: Path, dest_name: str, allow_pickle: bool = False) -> str:
         )
         if used
     )
+    family = "" if model.family == "switchvla" else f"family `{model.family}`, "
     observed = (
         f"{', '.join(model.cameras)} at {model.image_size}x{model.image_size}{extras}"
         if model.observation == "rgb"
@@ -399,7 +405,8 @@ def model_card(run: Path, dest_name: str, allow_pickle: bool = False) -> str:
 | | |
 |---|---|
 | scene / tasks | {checkpoint.scene}: {tasks} |
-| model | preset `{model.preset}`, {params:,} parameters, observation `{model.observation}` \
+| model | {family}preset `{model.preset}`, {params:,} parameters, observation \
+`{model.observation}` \
 ({observed}), K = {model.chunk_size}, language `{model.language}` |
 | wrist cameras | {mount_summary(checkpoint.wrist_camera)} |
 | top camera | {top_camera_summary(checkpoint.top_cameras, checkpoint.scenes)} |

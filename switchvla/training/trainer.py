@@ -21,6 +21,10 @@ atomically. Killed and rerun with the same command, training continues from the 
 checkpoint; the per-step random streams are derived from (seed, rank, step), so a resumed run
 draws what the uninterrupted one would have.
 
+`policy=mt_act` and `policy=diffusion` train the paper's MT-ACT and Diffusion Policy baselines
+with this same job, batches and checkpoint format: the policy group names the model `family`
+(`switchvla.policies.families`; none named: SwitchVLA), and its `model` a preset of that family.
+
 `train.init_from=CHECKPOINT` starts a new run from a policy checkpoint's (EMA) weights with a
 fresh optimizer and step 0, e.g. to train a finished run longer or to fine-tune it.
 """
@@ -50,6 +54,7 @@ from switchvla.data.errors import DatasetError
 from switchvla.data.union import DatasetUnion
 from switchvla.errors import ConfigError
 from switchvla.io_utils import atomic_path
+from switchvla.policies import families
 from switchvla.policies.checkpoint import (
     CHECKPOINT_DIR,
     RESUME_FILE,
@@ -62,8 +67,8 @@ from switchvla.policies.checkpoint import (
     save_checkpoint,
     save_resume,
 )
-from switchvla.policies.switchvla.configuration_switchvla import SwitchVLAConfig, make_config
-from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel, count_parameters
+from switchvla.policies.switchvla.configuration_switchvla import make_config
+from switchvla.policies.switchvla.modeling_switchvla import count_parameters
 from switchvla.policies.switchvla.policy_switchvla import InferenceSettings
 from switchvla.training.batches import TrainingData, to_model
 from switchvla.training.ema import EMA
@@ -79,6 +84,9 @@ GROUPS = {"policy": "switchvla", "train": "default"}
 #: `steps` (on workstation2 it lowered held-out error and did worse closed loop;
 #: docs/experiments/06-cosine-lr.md).
 LR_SCHEDULES = ("constant", "cosine")
+#: What a baseline family (MT-ACT, Diffusion Policy) lacks, as vla_base: the policy group must
+#: leave these off and train on forward samples only (`p_cur` 1).
+SWITCH_INPUTS = ("use_previous_instruction", "use_contact", "use_behavior")
 
 
 # --- configuration ---------------------------------------------------------------------------
@@ -138,12 +146,19 @@ def model_config_from(
     object_names: list[str],
     gripper_dims: list[int] | None = None,
     command_dim: int | None = None,
-) -> SwitchVLAConfig:
-    """The policy group's preset + overrides + variant flags as one `SwitchVLAConfig`;
+) -> Any:
+    """The policy group's model config, of the family it names (`baseline_config_from` for
+    the baselines). SwitchVLA's: the preset + overrides + variant flags as one config;
     `gripper_dims` stay absolute with `relative_actions` (and are not recorded without it, so
     the config of an absolute run matches checkpoints from before the option: `init_from`);
     `command_dim`: the robot's command size (2n + 2), the model's action and state size unless
     `model_overrides` set them (the presets' 16 is the dual Panda's)."""
+    try:
+        family = families.family(policy.get("family"))
+    except ValueError as error:
+        raise ConfigError(f"policy.family: {error}") from None
+    if family.name != families.DEFAULT_FAMILY:
+        return baseline_config_from(policy, object_names, gripper_dims, command_dim)
     weights = policy.get("loss_weights") or {}
     relative = bool(policy.get("relative_actions", False))
     overrides = dict(policy.get("model_overrides") or {})
@@ -166,6 +181,39 @@ def model_config_from(
         overrides.setdefault("action_dim", int(command_dim))
         overrides.setdefault("state_dim", int(command_dim))
     return make_config(str(policy["model"]), **overrides)
+
+
+def baseline_config_from(
+    policy: dict[str, Any],
+    object_names: list[str],
+    gripper_dims: list[int] | None = None,
+    command_dim: int | None = None,
+) -> Any:
+    """A baseline family's preset + `model_overrides` + the inputs every policy shares (the
+    state observation's objects, the action frame, the robot's command size)."""
+    name = str(policy["family"])
+    switched = [key for key in SWITCH_INPUTS if policy.get(key)]
+    if switched or float(policy.get("p_cur", 1.0)) < 1.0:
+        raise ConfigError(
+            f"policy.family={name} sees only the current instruction, has no contact or behavior "
+            f"head and trains on forward samples: set {switched or list(SWITCH_INPUTS)} false "
+            f"and policy.p_cur=1.0 (got p_cur {policy.get('p_cur')})"
+        )
+    relative = bool(policy.get("relative_actions", False))
+    overrides = dict(policy.get("model_overrides") or {})
+    overrides.update(
+        observation=policy.get("observation", "state"),
+        relative_actions=relative,
+        absolute_action_dims=list(gripper_dims or []) if relative else [],
+        object_names=list(object_names),
+    )
+    if command_dim is not None:
+        overrides.setdefault("action_dim", int(command_dim))
+        overrides.setdefault("state_dim", int(command_dim))
+    try:
+        return families.make_config(name, str(policy["model"]), **overrides)
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"policy={policy.get('name')}: {error}") from None
 
 
 def prepare_overrides(argv: list[str]) -> list[str]:
@@ -293,7 +341,7 @@ def path_limits(raw: dict[str, Any]) -> PathLimits:
 
 
 def initialise_from(
-    path: str, model: SwitchVLAModel, ema: EMA, config: SwitchVLAConfig, data: TrainingData
+    path: str, model: torch.nn.Module, ema: EMA, config: Any, data: TrainingData
 ) -> None:
     """Load a policy checkpoint's EMA weights into the model and its EMA copy.
 
@@ -409,7 +457,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     tokens = data.tokens().to(process.device)
 
     torch.manual_seed(settings.seed)  # identical initial weights on every rank
-    model = SwitchVLAModel(config).to(process.device)
+    model = families.build_model(config).to(process.device)
     ema = EMA(model, settings.ema_decay)
     optimizer = torch.optim.AdamW(
         [p for p in model.parameters() if p.requires_grad],
@@ -439,8 +487,9 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     ema.model.to(process.device)
     if process.main:
         log.info(
-            "model %s: %.2fM parameters (%.2fM trainable); %d train / %d held-out episodes; "
+            "model %s %s: %.2fM parameters (%.2fM trainable); %d train / %d held-out episodes; "
             "global batch %d",
+            config.family,
             config.preset,
             count_parameters(model) / 1e6,
             count_parameters(model, trainable_only=True) / 1e6,

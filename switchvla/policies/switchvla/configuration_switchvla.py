@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import asdict, dataclass, field, fields, replace
-from typing import Any
+from typing import Any, ClassVar
 
 OBSERVATIONS = ("rgb", "state")
 LANGUAGES = ("minilm", "bart")
@@ -34,6 +34,8 @@ MINILM_DIM = 384
 class SwitchVLAConfig:
     """Everything needed to build the network (not how it is trained or run)."""
 
+    #: The model family (`switchvla.policies.families`); a config dict without it is this one.
+    family: ClassVar[str] = "switchvla"
     preset: str = "cpu"
     observation: str = "rgb"  # rgb: camera images; state: privileged object poses
     cameras: list[str] = field(default_factory=lambda: list(CAMERAS))
@@ -122,10 +124,14 @@ class SwitchVLAConfig:
 
     # --- (de)serialisation ------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        return copy.deepcopy(asdict(self))
+        return {"family": self.family, **copy.deepcopy(asdict(self))}
 
     @staticmethod
     def from_dict(raw: dict[str, Any]) -> SwitchVLAConfig:
+        raw = dict(raw)
+        family = raw.pop("family", SwitchVLAConfig.family)
+        if family != SwitchVLAConfig.family:
+            raise ValueError(f"model config of family {family!r}, expected 'switchvla'")
         known = {f.name for f in fields(SwitchVLAConfig)}
         unknown = sorted(set(raw) - known)
         if unknown:

@@ -25,6 +25,10 @@ prediction. Each `step(observation, instruction)`:
 
 Without a behavior head the reported behavior is the one the conditions imply (forward when
 l_pre = l_cur, else rollback in contact and advance out of it).
+
+The model may be of any family (`switchvla.policies.families`): the MT-ACT and Diffusion
+Policy baselines see only the current instruction and have no contact or behavior head, so they
+run as vla_base does, with the same ensembling, replanning and processor.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ import torch
 from switchvla.policies.common.ensembling import TemporalEnsembler
 from switchvla.policies.common.normalization import NormStats
 from switchvla.policies.interface import PolicyOutput
-from switchvla.policies.switchvla.modeling_switchvla import ModelInputs, SwitchVLAModel
+from switchvla.policies.switchvla.modeling_switchvla import ModelInputs
 from switchvla.policies.switchvla.processor_switchvla import SwitchVLAProcessor
 from switchvla.policies.switchvla.sampling import ADVANCE, FORWARD, ROLLBACK
 from switchvla.policies.task_table import TaskTable
@@ -54,7 +58,7 @@ class InferenceSettings:
     ensemble_horizon: int = 30
     ensemble_m: float = 0.01
     replan_every: int = 1
-    num_steps: int = 10
+    num_steps: int = 10  # Euler steps of the flow; DDIM steps of a diffusion policy
     settle_steps: int = 30
     contact_threshold: float = 0.5
     on_new_instruction: str = "drop"
@@ -104,11 +108,11 @@ class ChunkPrediction:
 
 
 class SwitchVLAPolicy:
-    """`switchvla.policies.interface.Policy` for a trained `SwitchVLAModel`."""
+    """`switchvla.policies.interface.Policy` for a trained model of any family."""
 
     def __init__(
         self,
-        model: SwitchVLAModel,
+        model: torch.nn.Module,
         stats: dict[str, NormStats],
         tasks: TaskTable,
         settings: InferenceSettings | None = None,
