@@ -7,6 +7,7 @@ entry here plus its `policies/<family>/{configuration,modeling}_<family>.py`:
 
 - `switchvla`: SwitchVLA and its Table 5 variants (vla_base, vla_base_contact). A model config
   without the field is this family's: every checkpoint written before families existed.
+- `mt_act`: ACT with language conditioning (RoboAgent), the paper's MT-ACT baseline.
 
 Every family's model takes `ModelInputs` and `Targets` (`modeling_switchvla`), returns its
 losses with `forward` (`total`, and `action` for the held-out figures) and a `Prediction` with
@@ -51,6 +52,7 @@ FAMILIES = {
     f.name: f
     for f in (
         _family("switchvla", "SwitchVLAConfig", "SwitchVLAModel"),
+        _family("mt_act", "MTACTConfig", "MTACTModel"),
     )
 }
 

@@ -1,0 +1,1 @@
+"""MT-ACT: ACT with language conditioning (RoboAgent), a baseline of the paper."""
