@@ -8,6 +8,7 @@ entry here plus its `policies/<family>/{configuration,modeling}_<family>.py`:
 - `switchvla`: SwitchVLA and its Table 5 variants (vla_base, vla_base_contact). A model config
   without the field is this family's: every checkpoint written before families existed.
 - `mt_act`: ACT with language conditioning (RoboAgent), the paper's MT-ACT baseline.
+- `diffusion`: Diffusion Policy (Chi et al.), language-conditioned.
 
 Every family's model takes `ModelInputs` and `Targets` (`modeling_switchvla`), returns its
 losses with `forward` (`total`, and `action` for the held-out figures) and a `Prediction` with
@@ -53,6 +54,7 @@ FAMILIES = {
     for f in (
         _family("switchvla", "SwitchVLAConfig", "SwitchVLAModel"),
         _family("mt_act", "MTACTConfig", "MTACTModel"),
+        _family("diffusion", "DiffusionConfig", "DiffusionModel"),
     )
 }
 

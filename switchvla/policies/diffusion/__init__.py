@@ -1,0 +1,1 @@
+"""Diffusion Policy (Chi et al.), language-conditioned: a baseline of the paper."""

@@ -1,0 +1,83 @@
+"""Diffusion Policy model configuration: named presets sized against SwitchVLA's.
+
+- `cpu`: Chi et al.'s 1-D temporal U-Net (kernel 5, GroupNorm 8, FiLM scale and bias) with
+  narrower levels than their 256-512-1024 (32-64-96), so the parameter count is close to
+  SwitchVLA's `cpu` preset (workstation1, 4 objects: 1.00M vs 0.94M). A training step is one
+  U-Net pass, about a third of SwitchVLA's batch-32 step; the budget is the same samples
+  (steps x batch), so it gets no more data. A chunk is 10 passes (~80 ms on one core, vs 55).
+- `tiny`: the smallest model that exercises every code path, for tests.
+
+Diffusion as Chi et al.: 100 DDPM training steps, the squared-cosine noise schedule, epsilon
+prediction; sampling by DDIM with `num_inference_steps` (default 10, the run-time policy's
+`inference.num_steps` overrides it, as it does SwitchVLA's Euler steps).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from switchvla.policies.common.baseline_config import BaselineConfig, positive
+
+
+@dataclass
+class DiffusionConfig(BaselineConfig):
+    family: ClassVar[str] = "diffusion"
+
+    #: Channels of the U-Net's levels; the chunk is halved in time between levels (padded at
+    #: its end to a multiple of 2 ** (levels - 1), the padding cropped from the output).
+    down_dims: list[int] = field(default_factory=lambda: [32, 64, 96])
+    kernel_size: int = 5
+    groups: int = 8
+    step_embed_dim: int = 64
+    #: The pooled MiniLM instruction (384-d) projected to this size for the FiLM condition.
+    instruction_dim: int = 64
+    train_steps: int = 100
+    #: The predicted clean chunk is clipped to +- this (normalised units) at each DDIM step:
+    #: Chi et al. clip to their [-1, 1] action range; the project's actions are mean/std
+    #: normalised, and without a clip the first steps (alpha_bar ~ 1e-5) amplify errors.
+    clip_sample: float = 5.0
+
+    def validate(self) -> None:
+        super().validate()
+        positive(self, "kernel_size", "groups", "step_embed_dim", "instruction_dim")
+        positive(self, "train_steps")
+        if not self.down_dims or any(int(d) < 1 for d in self.down_dims):
+            raise self.bad("down_dims", f"{self.down_dims}; a non-empty list of channels")
+        if any(int(d) % self.groups for d in self.down_dims):
+            raise self.bad("groups", f"{self.groups} does not divide every down_dims entry")
+        if self.kernel_size % 2 == 0:
+            raise self.bad("kernel_size", f"{self.kernel_size}; must be odd (same padding)")
+        if self.step_embed_dim % 2:
+            raise self.bad("step_embed_dim", f"{self.step_embed_dim}; must be even")
+        if self.num_inference_steps > self.train_steps:
+            raise self.bad("num_inference_steps", f"more than train_steps {self.train_steps}")
+        if self.clip_sample < 0:
+            raise self.bad("clip_sample", f"{self.clip_sample}; 0 (off) or more")
+
+
+def cpu() -> DiffusionConfig:
+    return DiffusionConfig(preset="cpu")
+
+
+def tiny() -> DiffusionConfig:
+    return DiffusionConfig(
+        preset="tiny",
+        down_dims=[16, 32],
+        groups=4,
+        step_embed_dim=16,
+        instruction_dim=16,
+        chunk_size=8,
+        num_inference_steps=4,
+    )
+
+
+PRESETS = {"tiny": tiny, "cpu": cpu}
+
+
+def make_config(preset: str, **overrides: Any) -> DiffusionConfig:
+    """A named preset with field overrides (e.g. `down_dims=[128, 256]`)."""
+    if preset not in PRESETS:
+        raise ValueError(f"unknown diffusion model preset {preset!r}; valid: {list(PRESETS)}")
+    config = PRESETS[preset]()
+    return config.with_overrides(**overrides) if overrides else config
