@@ -15,7 +15,11 @@ import torch
 from switchvla.config import load_config
 from switchvla.policies import families
 from switchvla.policies.checkpoint import PolicyCheckpoint, read_checkpoint, save_checkpoint
-from switchvla.policies.diffusion.ddim import sampling_steps, squared_cosine_alpha_bars
+from switchvla.policies.diffusion.ddim import (
+    ddim_step,
+    sampling_steps,
+    squared_cosine_alpha_bars,
+)
 from switchvla.policies.diffusion.modeling_diffusion import DiffusionModel
 from switchvla.policies.loading import build_model, load_policy
 from switchvla.policies.mt_act.modeling_mt_act import MTACTModel
@@ -105,6 +109,21 @@ def test_ddim_schedule_is_squared_cosine_with_trailing_steps():
     assert sampling_steps(100, 100) == list(range(99, -1, -1))
     with pytest.raises(ValueError, match="num_steps"):
         sampling_steps(100, 0)
+
+
+def test_ddim_given_the_true_noise_recovers_the_chunk():
+    """The sampler's arithmetic: with the exact epsilon of a known chunk at every step, 10
+    DDIM steps from pure noise land on that chunk (inside the clip range)."""
+    alpha_bars = squared_cosine_alpha_bars(100)
+    g = torch.Generator().manual_seed(0)
+    chunk = torch.randn(3, 8, 16, generator=g).clamp(-4.5, 4.5)
+    x = torch.randn(3, 8, 16, generator=g)
+    steps = sampling_steps(100, 10)
+    for index, t in enumerate(steps):
+        abar = float(alpha_bars[t])
+        eps = (x - abar**0.5 * chunk) / (1.0 - abar) ** 0.5
+        x = ddim_step(x, eps, t, steps[index + 1] if index + 1 < len(steps) else -1, alpha_bars, 5)
+    torch.testing.assert_close(x, chunk, atol=1e-5, rtol=0)
 
 
 @pytest.mark.parametrize("family", BASELINES)

@@ -1,10 +1,14 @@
 """Diffusion Policy model configuration: named presets sized against SwitchVLA's.
 
-- `cpu`: Chi et al.'s 1-D temporal U-Net (kernel 5, GroupNorm 8, FiLM scale and bias) with
-  narrower levels than their 256-512-1024 (32-64-96), so the parameter count is close to
-  SwitchVLA's `cpu` preset (workstation1, 4 objects: 1.00M vs 0.94M). A training step is one
-  U-Net pass, about a third of SwitchVLA's batch-32 step; the budget is the same samples
-  (steps x batch), so it gets no more data. A chunk is 10 passes (~80 ms on one core, vs 55).
+- `cpu`: Chi et al.'s 1-D temporal U-Net (kernel 5, GroupNorm 8, FiLM scale and bias) with two
+  levels of 56 and 112 channels instead of their 256-512-1024, so the parameter count is close
+  to SwitchVLA's `cpu` preset (workstation1, 4 objects: 0.98M vs 0.94M). Two wide levels, not
+  three narrow ones: the U-Net's first-level skip is unused (as in Chi et al.'s and LeRobot's
+  code), so everything passes the first halving, and 32 channels there (16 action entries in)
+  were a bottleneck: measured, a 32-64-96 U-Net fitted the identity (the t = 99 target) to an
+  MSE of 0.21 in 600 steps, 56-112 to 0.009. A training step is one U-Net pass, about half of
+  SwitchVLA's; the budget is the same samples (steps x batch), so it gets no more data. A chunk
+  is 10 passes (~60 ms on one core, SwitchVLA's ~40).
 - `tiny`: the smallest model that exercises every code path, for tests.
 
 Diffusion as Chi et al.: 100 DDPM training steps, the squared-cosine noise schedule, epsilon
@@ -26,7 +30,7 @@ class DiffusionConfig(BaselineConfig):
 
     #: Channels of the U-Net's levels; the chunk is halved in time between levels (padded at
     #: its end to a multiple of 2 ** (levels - 1), the padding cropped from the output).
-    down_dims: list[int] = field(default_factory=lambda: [32, 64, 96])
+    down_dims: list[int] = field(default_factory=lambda: [56, 112])
     kernel_size: int = 5
     groups: int = 8
     step_embed_dim: int = 64
