@@ -45,12 +45,35 @@ def test_each_shipped_checkpoint_has_a_recipe_of_real_commands(name, capsys):
     assert f"--scene {name}" in printed and f"scene={name}" in printed
 
 
+@pytest.mark.parametrize("scene", ["workstation1", "workstation2"])
+@pytest.mark.parametrize("family", ["mt_act", "diffusion"])
+def test_each_baseline_recipe_reuses_the_shipped_data_budget_and_estimator(scene, family, capsys):
+    """The paper's baselines get what the shipped policy got: its collect commands (the same
+    datasets), its training commands but for the policy (the same budget), its estimator."""
+    shipped = {s.name: s for s in load_recipe(scene).stages}
+    recipe = load_recipe(f"{scene}-{family}", ["recipe.dry_run=true"])
+    stages = {s.name: s for s in recipe.stages}
+    assert list(stages) == ["collect", "collect-prelude", "state-policy", "continuation", "ship",
+                            "attach"]  # fmt: skip
+    for name in ("collect", "collect-prelude"):
+        assert stages[name].args == shipped[name].args
+    for name in ("state-policy", "continuation"):
+        ours = [a for a in stages[name].args if "run_dir" not in a and "init_from" not in a]
+        theirs = [a for a in shipped[name].args if "run_dir" not in a and "init_from" not in a]
+        theirs = [f"policy={family}" if a == "policy=switchvla" else a for a in theirs]
+        assert ours == [a for a in theirs if not a.startswith("policy.p_cur")], name
+    assert stages["attach"].args[1] == f"checkpoints/{scene}/pose_estimator.safetensors"
+    run_recipe(recipe)
+    printed = capsys.readouterr().out
+    assert printed.count("python -m ") == 6 and f"policy={family} " in printed
+
+
 def test_bad_recipes_and_overrides_name_what_is_wrong(tmp_path, capsys):
     with pytest.raises(RecipeError, match=r"unknown fields \['colour'\]"):
         load_recipe("workstation1", ["recipe.colour=red"])
     with pytest.raises(RecipeError, match=r"recipe overrides look like recipe\.FIELD=VALUE"):
         load_recipe("workstation1", ["train.steps=3"])
-    with pytest.raises(RecipeError, match="no such recipe; valid: workstation1, workstation2"):
+    with pytest.raises(RecipeError, match="no such recipe; valid: workstation1, workstation1-"):
         load_recipe("workstation9")
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\nwork_dir: w\ndest: d\nstages: [{name: a}]\n")
