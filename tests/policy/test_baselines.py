@@ -21,7 +21,7 @@ from switchvla.policies.diffusion.ddim import (
     squared_cosine_alpha_bars,
 )
 from switchvla.policies.diffusion.modeling_diffusion import DiffusionModel
-from switchvla.policies.loading import build_model, load_policy
+from switchvla.policies.loading import build_model, camera_overrides, load_policy
 from switchvla.policies.mt_act.modeling_mt_act import MTACTModel
 from switchvla.policies.switchvla.configuration_switchvla import SwitchVLAConfig
 from switchvla.policies.switchvla.modeling_switchvla import SwitchVLAModel
@@ -29,6 +29,7 @@ from switchvla.policies.switchvla.sampling import FORWARD
 from switchvla.sim.observation import Observation
 from switchvla.training.batches import TrainingData, to_model
 from switchvla.training.trainer import compose_config, main, path_limits
+from tests.policy.helpers import make_dataset
 from tests.policy.test_train import command
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -243,6 +244,14 @@ def test_the_trainer_trains_each_family_into_a_loadable_checkpoint(
     assert composed.step(observation(app_config), INSTRUCTION).action.shape == (16,)
     card = model_card(run, f"workstation1-{family}")
     assert f"family `{family}`" in card and "forward samples only" in card
+    # The recipe's continuation: trained on from the run's weights with a cosine decay.
+    more = tmp_path / "continuation"
+    extra = ("train.lr_schedule=cosine", "train.lr_min=1e-05", f"train.init_from={run}")
+    assert (
+        main(command(dataset_dir, more, 2, f"policy={family}", "policy.observation=state", *extra))
+        == 0
+    )
+    assert read_checkpoint(more).model_config.to_dict() == checkpoint.model_config.to_dict()
 
 
 def test_a_baseline_given_switch_inputs_or_images_is_refused(dataset_dir, tmp_path, capsys):
@@ -282,3 +291,33 @@ def test_a_shipped_checkpoint_still_loads_as_switchvla(name, app_config):
     assert type(model) is SwitchVLAModel
     for key, value in model.state_dict().items():
         assert torch.equal(value, checkpoint.weights[key]), key
+
+
+@pytest.mark.parametrize("family", BASELINES)
+def test_a_baseline_with_the_shipped_pose_estimator_reads_the_cameras(family, tmp_path):
+    """The recipe's last stages on a 2-step run: ship, attach the shipped checkpoint's pose
+    estimator; the loaded policy then takes the object poses off the camera images, as the
+    shipped policies do (the simulator's poses never reach it)."""
+    from switchvla.training.estimator_card import attach
+    from switchvla.training.ship import ship
+
+    # The shipped estimator saw the scene's own top camera: a dataset that records none.
+    dataset = make_dataset(tmp_path / "data", episodes_per_task=1, top_camera=None)
+    run = tmp_path / "run"
+    assert main(command(dataset, run, 2, f"policy={family}", "policy.observation=state")) == 0
+    ship(run, tmp_path / "state-checkpoint")
+    estimator = ROOT / "checkpoints" / "workstation1" / "pose_estimator.safetensors"
+    dest = attach(estimator, tmp_path / "state-checkpoint", tmp_path / "camera")
+    config = load_config(["scene=workstation1", *camera_overrides(dest, scene="workstation1")])
+    composed = load_policy(dest, config, device="cpu")
+    assert isinstance(composed.policy.model, MODELS[family])
+    assert composed.additions[0].name == "pose_estimate"
+    rng = np.random.default_rng(0)
+    seen = replace(
+        observation(config),
+        images={c: rng.integers(0, 256, (96, 96, 3), dtype=np.uint8) for c in config.sim.cameras},
+        object_poses={},  # nothing but the cameras
+    )
+    out = composed.step(seen, INSTRUCTION)
+    assert out.action.shape == (16,) and np.all(np.isfinite(out.action))
+    assert set(out.info["estimated_poses"]) >= set(OBJECTS)
