@@ -102,12 +102,13 @@ def test_mt_act_loss_is_l1_plus_beta_kl_and_infers_at_z_zero(data):
     assert not torch.allclose(changed, model.sample(inputs).actions)
 
 
-def test_ddim_schedule_is_squared_cosine_with_trailing_steps():
+def test_ddim_schedule_is_squared_cosine_with_leading_steps():
     alpha_bars = squared_cosine_alpha_bars(100)
     assert alpha_bars.shape == (100,) and bool((alpha_bars[1:] < alpha_bars[:-1]).all())
     assert 0.99 < float(alpha_bars[0]) < 1.0 and float(alpha_bars[-1]) < 1e-3
-    assert sampling_steps(100, 10) == [99, 89, 79, 69, 59, 49, 39, 29, 19, 9]
+    assert sampling_steps(100, 10) == [90, 80, 70, 60, 50, 40, 30, 20, 10, 0]
     assert sampling_steps(100, 100) == list(range(99, -1, -1))
+    assert sampling_steps(100, 30) == list(range(87, -1, -3))
     with pytest.raises(ValueError, match="num_steps"):
         sampling_steps(100, 0)
 

@@ -39,7 +39,7 @@ class DiffusionConfig(BaselineConfig):
     train_steps: int = 100
     #: The predicted clean chunk is clipped to +- this (normalised units) at each DDIM step:
     #: Chi et al. clip to their [-1, 1] action range; the project's actions are mean/std
-    #: normalised, and without a clip the first steps (alpha_bar ~ 1e-5) amplify errors.
+    #: normalised, and without a clip the first step (alpha_bar 0.017) amplifies errors ~8 times.
     clip_sample: float = 5.0
 
     def validate(self) -> None:

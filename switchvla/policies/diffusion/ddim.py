@@ -6,10 +6,12 @@
     DDIM (eta 0) x_0' = clip((x_t - sqrt(1 - abar_t) eps') / sqrt(abar_t)),
                  x_prev = sqrt(abar_prev) x_0' + sqrt(1 - abar_prev) eps''
 
-Sampling timesteps are spaced from the end ("trailing": 99, 89, ..., 9 for 10 of 100): the
-first step then starts at the noisiest training step, where x really is pure noise ("leading"
-spacing, diffusers' default, would start at 90 and ask the network about a state it never saw).
-The last step goes to abar = 1 (the clean chunk). Nothing here draws random numbers itself.
+Sampling timesteps are diffusers' default "leading" spacing (90, 80, ..., 0 for 10 of 100), as
+Chi et al.'s DDIM runs use. Not "trailing" (99, 89, ..., 9): the squared-cosine schedule ends at
+abar_99 ~ 2e-7, where the noise says nothing about the chunk, so an epsilon network's clean-chunk
+estimate there is its error times ~2000 (clipped: a random +-clip chunk, fed into every later
+step); at t = 90 (abar 0.017) the estimate is the network's guess of the chunk. The last step
+goes to abar = 1 (the clean chunk). Nothing here draws random numbers itself.
 """
 
 from __future__ import annotations
@@ -40,11 +42,12 @@ def add_noise(
 
 
 def sampling_steps(train_steps: int, num_steps: int) -> list[int]:
-    """The DDIM timesteps, noisiest first, trailing spacing (see the module docstring)."""
+    """The DDIM timesteps, noisiest first: multiples of train_steps // num_steps from 0
+    (leading spacing, see the module docstring)."""
     if not 1 <= num_steps <= train_steps:
         raise ValueError(f"num_steps must be in [1, {train_steps}], got {num_steps}")
-    ratio = train_steps / num_steps
-    return [int(round(train_steps - i * ratio)) - 1 for i in range(num_steps)]
+    ratio = train_steps // num_steps
+    return [i * ratio for i in reversed(range(num_steps))]
 
 
 def ddim_step(
