@@ -1,0 +1,87 @@
+"""Diffusion Policy model configuration: named presets sized against SwitchVLA's.
+
+- `cpu`: Chi et al.'s 1-D temporal U-Net (kernel 5, GroupNorm 8, FiLM scale and bias) with two
+  levels of 56 and 112 channels instead of their 256-512-1024, so the parameter count is close
+  to SwitchVLA's `cpu` preset (workstation1, 4 objects: 0.98M vs 0.94M). Two wide levels, not
+  three narrow ones: the U-Net's first-level skip is unused (as in Chi et al.'s and LeRobot's
+  code), so everything passes the first halving, and 32 channels there (16 action entries in)
+  were a bottleneck: measured, a 32-64-96 U-Net fitted the identity (the t = 99 target) to an
+  MSE of 0.21 in 600 steps, 56-112 to 0.009. A training step is one U-Net pass, about half of
+  SwitchVLA's; the budget is the same samples (steps x batch), so it gets no more data. A chunk
+  is 10 passes (~60 ms on one core, SwitchVLA's ~40).
+- `tiny`: the smallest model that exercises every code path, for tests.
+
+Diffusion as Chi et al.: 100 DDPM training steps, the squared-cosine noise schedule, epsilon
+prediction; sampling by DDIM with `num_inference_steps` (default 10, the run-time policy's
+`inference.num_steps` overrides it, as it does SwitchVLA's Euler steps).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from switchvla.policies.common.baseline_config import BaselineConfig, positive
+
+
+@dataclass
+class DiffusionConfig(BaselineConfig):
+    family: ClassVar[str] = "diffusion"
+
+    #: Channels of the U-Net's levels; the chunk is halved in time between levels (padded at
+    #: its end to a multiple of 2 ** (levels - 1), the padding cropped from the output).
+    down_dims: list[int] = field(default_factory=lambda: [56, 112])
+    kernel_size: int = 5
+    groups: int = 8
+    step_embed_dim: int = 64
+    #: The pooled MiniLM instruction (384-d) projected to this size for the FiLM condition.
+    instruction_dim: int = 64
+    train_steps: int = 100
+    #: The predicted clean chunk is clipped to +- this (normalised units) at each DDIM step:
+    #: Chi et al. clip to their [-1, 1] action range; the project's actions are mean/std
+    #: normalised, and without a clip the first step (alpha_bar 0.017) amplifies errors ~8 times.
+    clip_sample: float = 5.0
+
+    def validate(self) -> None:
+        super().validate()
+        positive(self, "kernel_size", "groups", "step_embed_dim", "instruction_dim")
+        positive(self, "train_steps")
+        if not self.down_dims or any(int(d) < 1 for d in self.down_dims):
+            raise self.bad("down_dims", f"{self.down_dims}; a non-empty list of channels")
+        if any(int(d) % self.groups for d in self.down_dims):
+            raise self.bad("groups", f"{self.groups} does not divide every down_dims entry")
+        if self.kernel_size % 2 == 0:
+            raise self.bad("kernel_size", f"{self.kernel_size}; must be odd (same padding)")
+        if self.step_embed_dim % 2:
+            raise self.bad("step_embed_dim", f"{self.step_embed_dim}; must be even")
+        if self.num_inference_steps > self.train_steps:
+            raise self.bad("num_inference_steps", f"more than train_steps {self.train_steps}")
+        if self.clip_sample < 0:
+            raise self.bad("clip_sample", f"{self.clip_sample}; 0 (off) or more")
+
+
+def cpu() -> DiffusionConfig:
+    return DiffusionConfig(preset="cpu")
+
+
+def tiny() -> DiffusionConfig:
+    return DiffusionConfig(
+        preset="tiny",
+        down_dims=[16, 32],
+        groups=4,
+        step_embed_dim=16,
+        instruction_dim=16,
+        chunk_size=8,
+        num_inference_steps=4,
+    )
+
+
+PRESETS = {"tiny": tiny, "cpu": cpu}
+
+
+def make_config(preset: str, **overrides: Any) -> DiffusionConfig:
+    """A named preset with field overrides (e.g. `down_dims=[128, 256]`)."""
+    if preset not in PRESETS:
+        raise ValueError(f"unknown diffusion model preset {preset!r}; valid: {list(PRESETS)}")
+    config = PRESETS[preset]()
+    return config.with_overrides(**overrides) if overrides else config
