@@ -12,8 +12,9 @@ class attribute, so the run-time policy runs it as it runs vla_base and no confi
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
-from typing import Any, ClassVar, Self
+from typing import Any, ClassVar, Self, TypeVar
 
 
 @dataclass
@@ -109,3 +110,15 @@ def positive(config: BaselineConfig, *names: str) -> None:
     for name in names:
         if int(getattr(config, name)) < 1:
             raise config.bad(name, f"{getattr(config, name)}; must be at least 1")
+
+
+C = TypeVar("C", bound=BaselineConfig)
+
+
+def preset_config(presets: Mapping[str, Callable[[], C]], preset: str, overrides: dict) -> C:
+    """A family's named preset with field overrides; a ValueError names the valid presets."""
+    if preset not in presets:
+        family = next(iter(presets.values()))().family
+        raise ValueError(f"unknown {family} model preset {preset!r}; valid: {list(presets)}")
+    config = presets[preset]()
+    return config.with_overrides(**overrides) if overrides else config

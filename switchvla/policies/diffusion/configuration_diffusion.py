@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
-from switchvla.policies.common.baseline_config import BaselineConfig, positive
+from switchvla.policies.common.baseline_config import BaselineConfig, positive, preset_config
 
 
 @dataclass
@@ -81,7 +81,4 @@ PRESETS = {"tiny": tiny, "cpu": cpu}
 
 def make_config(preset: str, **overrides: Any) -> DiffusionConfig:
     """A named preset with field overrides (e.g. `down_dims=[128, 256]`)."""
-    if preset not in PRESETS:
-        raise ValueError(f"unknown diffusion model preset {preset!r}; valid: {list(PRESETS)}")
-    config = PRESETS[preset]()
-    return config.with_overrides(**overrides) if overrides else config
+    return preset_config(PRESETS, preset, overrides)

@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from switchvla.policies.common.baseline_config import BaselineConfig, positive
+from switchvla.policies.common.baseline_config import BaselineConfig, positive, preset_config
 
 
 @dataclass
@@ -72,7 +72,4 @@ PRESETS = {"tiny": tiny, "cpu": cpu}
 
 def make_config(preset: str, **overrides: Any) -> MTACTConfig:
     """A named preset with field overrides (e.g. `kl_weight=1.0`)."""
-    if preset not in PRESETS:
-        raise ValueError(f"unknown mt_act model preset {preset!r}; valid: {list(PRESETS)}")
-    config = PRESETS[preset]()
-    return config.with_overrides(**overrides) if overrides else config
+    return preset_config(PRESETS, preset, overrides)
