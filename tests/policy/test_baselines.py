@@ -16,6 +16,7 @@ from switchvla.config import load_config
 from switchvla.policies import families
 from switchvla.policies.checkpoint import PolicyCheckpoint, read_checkpoint, save_checkpoint
 from switchvla.policies.diffusion.ddim import (
+    clean_estimate,
     ddim_step,
     sampling_steps,
     squared_cosine_alpha_bars,
@@ -109,22 +110,30 @@ def test_ddim_schedule_is_squared_cosine_with_leading_steps():
     assert sampling_steps(100, 10) == [90, 80, 70, 60, 50, 40, 30, 20, 10, 0]
     assert sampling_steps(100, 100) == list(range(99, -1, -1))
     assert sampling_steps(100, 30) == list(range(87, -1, -3))
+    assert sampling_steps(100, 10, "trailing") == [99, 89, 79, 69, 59, 49, 39, 29, 19, 9]
     with pytest.raises(ValueError, match="num_steps"):
         sampling_steps(100, 0)
+    with pytest.raises(ValueError, match="spacing"):
+        sampling_steps(100, 10, "uniform")
 
 
-def test_ddim_given_the_true_noise_recovers_the_chunk():
-    """The sampler's arithmetic: with the exact epsilon of a known chunk at every step, 10
-    DDIM steps from pure noise land on that chunk (inside the clip range)."""
+@pytest.mark.parametrize(
+    "prediction_type, spacing", [("epsilon", "leading"), ("sample", "trailing")]
+)
+def test_ddim_given_the_exact_prediction_recovers_the_chunk(prediction_type, spacing):
+    """The sampler's arithmetic: with the exact epsilon (or clean chunk) of a known chunk at
+    every step, 10 DDIM steps from pure noise land on that chunk (inside the clip range)."""
     alpha_bars = squared_cosine_alpha_bars(100)
     g = torch.Generator().manual_seed(0)
     chunk = torch.randn(3, 8, 16, generator=g).clamp(-4.5, 4.5)
     x = torch.randn(3, 8, 16, generator=g)
-    steps = sampling_steps(100, 10)
+    steps = sampling_steps(100, 10, spacing)
     for index, t in enumerate(steps):
         abar = float(alpha_bars[t])
         eps = (x - abar**0.5 * chunk) / (1.0 - abar) ** 0.5
-        x = ddim_step(x, eps, t, steps[index + 1] if index + 1 < len(steps) else -1, alpha_bars, 5)
+        output = eps if prediction_type == "epsilon" else chunk
+        x0 = clean_estimate(x, output, t, alpha_bars, prediction_type, 5)
+        x = ddim_step(x, x0, t, steps[index + 1] if index + 1 < len(steps) else -1, alpha_bars)
     torch.testing.assert_close(x, chunk, atol=1e-5, rtol=0)
 
 

@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, ClassVar, Self, TypeVar
+
+from switchvla.policies.common.config_fields import config_from_dict, refuse_unknown
 
 
 @dataclass
@@ -56,23 +58,10 @@ class BaselineConfig:
 
     @classmethod
     def from_dict(cls, raw: dict[str, Any]) -> Self:
-        raw = dict(raw)
-        family = raw.pop("family", cls.family)
-        if family != cls.family:
-            raise ValueError(f"model config of family {family!r}, expected {cls.family!r}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(raw) - known)
-        if unknown:
-            raise ValueError(f"model config has unknown fields {unknown}; valid: {sorted(known)}")
-        config = cls(**copy.deepcopy(raw))
-        config.validate()
-        return config
+        return config_from_dict(cls, cls.family, raw)
 
     def with_overrides(self, **overrides: Any) -> Self:
-        known = {f.name for f in fields(self)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ValueError(f"unknown model config fields {unknown}; valid: {sorted(known)}")
+        refuse_unknown(type(self), overrides, "unknown model config fields")
         config = replace(copy.deepcopy(self), **overrides)
         config.validate()
         return config

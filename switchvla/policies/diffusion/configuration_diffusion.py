@@ -11,9 +11,16 @@
   is 10 passes (~60 ms on one core, SwitchVLA's ~40).
 - `tiny`: the smallest model that exercises every code path, for tests.
 
-Diffusion as Chi et al.: 100 DDPM training steps, the squared-cosine noise schedule, epsilon
-prediction; sampling by DDIM with `num_inference_steps` (default 10, the run-time policy's
-`inference.num_steps` overrides it, as it does SwitchVLA's Euler steps).
+Diffusion as Chi et al.: 100 DDPM training steps, the squared-cosine noise schedule; sampling by
+DDIM with `num_inference_steps` (default 10, the run-time policy's `inference.num_steps`
+overrides it, as it does SwitchVLA's Euler steps). The network predicts the clean chunk
+(`prediction_type: sample`, an option of Chi et al.'s code), sampled from t = 99 ("trailing").
+Measured on workstation1 at the shipped budget (docs/experiments/22-baselines.md), Chi et al.'s
+default epsilon prediction sampled from t = 90 left a held-out sampled-chunk MSE of 0.42 while
+its one-step estimates from noised targets were good: started from the true x_90 the same chain
+reached 0.10, from pure noise 0.48. The network leans on the 0.14 x_0 that training inputs at
+t = 90 hold and sampling's pure noise lacks; an epsilon network cannot start at t = 99 instead
+(abar 2e-7: its estimate is its error times ~2000).
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from switchvla.policies.common.baseline_config import BaselineConfig, positive, preset_config
+from switchvla.policies.diffusion.ddim import PREDICTION_TYPES, SPACINGS
 
 
 @dataclass
@@ -41,6 +49,10 @@ class DiffusionConfig(BaselineConfig):
     #: Chi et al. clip to their [-1, 1] action range; the project's actions are mean/std
     #: normalised, and without a clip the first step (alpha_bar 0.017) amplifies errors ~8 times.
     clip_sample: float = 5.0
+    #: What the U-Net predicts: `sample` (the clean chunk) or `epsilon` (the noise).
+    prediction_type: str = "sample"
+    #: DDIM timesteps: `trailing` (from t = train_steps - 1) or `leading` (to t = 0).
+    timestep_spacing: str = "trailing"
 
     def validate(self) -> None:
         super().validate()
@@ -58,6 +70,12 @@ class DiffusionConfig(BaselineConfig):
             raise self.bad("num_inference_steps", f"more than train_steps {self.train_steps}")
         if self.clip_sample < 0:
             raise self.bad("clip_sample", f"{self.clip_sample}; 0 (off) or more")
+        if self.prediction_type not in PREDICTION_TYPES:
+            raise self.bad(
+                "prediction_type", f"{self.prediction_type!r}; one of {PREDICTION_TYPES}"
+            )
+        if self.timestep_spacing not in SPACINGS:
+            raise self.bad("timestep_spacing", f"{self.timestep_spacing!r}; one of {SPACINGS}")
 
 
 def cpu() -> DiffusionConfig:

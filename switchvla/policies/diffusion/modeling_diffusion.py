@@ -3,8 +3,9 @@
     global condition = [normalised joints | normalised object poses | W pooled MiniLM(l_cur)]
     U-Net(noisy chunk, diffusion step, global condition) -> the noise (epsilon prediction)
 
-Training: DDPM with 100 steps and the squared-cosine schedule, MSE on epsilon. Inference: DDIM
-from pure noise in `num_steps` (default 10) steps, each a U-Net pass. The condition is Chi et
+Training: DDPM with 100 steps and the squared-cosine schedule, MSE on the clean chunk (or on
+epsilon, `prediction_type`). Inference: DDIM from pure noise in `num_steps` (default 10) steps,
+each a U-Net pass. The condition is Chi et
 al.'s low-dimensional one (the observation vector, concatenated) with the instruction added as
 its pooled sentence feature: the frozen MiniLM features the other policies read, so a paraphrase
 lands near the trained instruction for this baseline too.
@@ -20,6 +21,7 @@ from switchvla.policies.common.language import pooled_features
 from switchvla.policies.diffusion.configuration_diffusion import DiffusionConfig
 from switchvla.policies.diffusion.ddim import (
     add_noise,
+    clean_estimate,
     ddim_step,
     sampling_steps,
     squared_cosine_alpha_bars,
@@ -69,7 +71,8 @@ class DiffusionModel(nn.Module):
         targets: Targets,
         generator: torch.Generator | None = None,
     ) -> dict[str, torch.Tensor]:
-        """Loss: MSE of the predicted noise at a uniform step (`action` = `total`)."""
+        """Loss: MSE of the prediction (clean chunk or noise) at a uniform step (`action` =
+        `total`)."""
         actions = targets.actions.float()
         device = actions.device
         noise = torch.randn(actions.shape, generator=generator, device=device)
@@ -78,7 +81,8 @@ class DiffusionModel(nn.Module):
         )
         noisy = add_noise(actions, noise, steps, self.alpha_bars)
         predicted = self.unet(noisy, steps, self.condition(inputs))
-        loss = F.mse_loss(predicted.float(), noise)
+        target = actions if self.config.prediction_type == "sample" else noise
+        loss = F.mse_loss(predicted.float(), target)
         return {"action": loss, "total": loss}
 
     # --- inference ------------------------------------------------------------------------------
@@ -98,13 +102,18 @@ class DiffusionModel(nn.Module):
             noise = torch.randn(shape, generator=generator, device=device)
         cond = self.condition(inputs)
         alpha_bars = self.alpha_bars.cpu()
-        timesteps = sampling_steps(config.train_steps, num_steps or config.num_inference_steps)
+        timesteps = sampling_steps(
+            config.train_steps, num_steps or config.num_inference_steps, config.timestep_spacing
+        )
         x = noise.float()
         for index, t in enumerate(timesteps):
             t_prev = timesteps[index + 1] if index + 1 < len(timesteps) else -1
             step = torch.full((batch,), t, device=device, dtype=torch.long)
-            eps = self.unet(x, step, cond).float()
-            x = ddim_step(x, eps, t, t_prev, alpha_bars, config.clip_sample)
+            output = self.unet(x, step, cond).float()
+            x0 = clean_estimate(
+                x, output, t, alpha_bars, config.prediction_type, config.clip_sample
+            )
+            x = ddim_step(x, x0, t, t_prev, alpha_bars)
         return Prediction(actions=x, contact_probability=None, behavior_probabilities=None)
 
     @torch.no_grad()

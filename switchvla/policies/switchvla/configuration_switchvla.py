@@ -17,8 +17,10 @@ Variants of Table 5 are flags: `use_previous_instruction`, `use_contact`, `use_b
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, ClassVar
+
+from switchvla.policies.common.config_fields import config_from_dict, refuse_unknown
 
 OBSERVATIONS = ("rgb", "state")
 LANGUAGES = ("minilm", "bart")
@@ -128,24 +130,11 @@ class SwitchVLAConfig:
 
     @staticmethod
     def from_dict(raw: dict[str, Any]) -> SwitchVLAConfig:
-        raw = dict(raw)
-        family = raw.pop("family", SwitchVLAConfig.family)
-        if family != SwitchVLAConfig.family:
-            raise ValueError(f"model config of family {family!r}, expected 'switchvla'")
-        known = {f.name for f in fields(SwitchVLAConfig)}
-        unknown = sorted(set(raw) - known)
-        if unknown:
-            raise ValueError(f"model config has unknown fields {unknown}; valid: {sorted(known)}")
-        config = SwitchVLAConfig(**copy.deepcopy(dict(raw)))
-        config.validate()
-        return config
+        return config_from_dict(SwitchVLAConfig, SwitchVLAConfig.family, raw)
 
     def with_overrides(self, **overrides: Any) -> SwitchVLAConfig:
         """A copy with fields replaced; `vision`/`text` dicts are merged key by key."""
-        known = {f.name for f in fields(SwitchVLAConfig)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ValueError(f"unknown model config fields {unknown}; valid: {sorted(known)}")
+        refuse_unknown(SwitchVLAConfig, overrides, "unknown model config fields")
         merged = dict(overrides)
         for key in ("vision", "text"):
             if key in merged:
