@@ -331,3 +331,31 @@ def test_a_baseline_with_the_shipped_pose_estimator_reads_the_cameras(family, tm
     out = composed.step(seen, INSTRUCTION)
     assert out.action.shape == (16,) and np.all(np.isfinite(out.action))
     assert set(out.info["estimated_poses"]) >= set(OBJECTS)
+
+
+def test_a_diffusion_config_from_before_prediction_types_reads_as_epsilon():
+    """The first diffusion checkpoints predicted epsilon and their config.json has no
+    `prediction_type`: they must keep sampling as they were trained, the presets predict
+    the clean chunk."""
+    preset = tiny("diffusion")
+    assert (preset.prediction_type, preset.timestep_spacing) == ("sample", "trailing")
+    old = preset.to_dict()
+    del old["prediction_type"], old["timestep_spacing"]
+    config = families.config_from_dict(old)
+    assert (config.prediction_type, config.timestep_spacing) == ("epsilon", "leading")
+    with pytest.raises(ValueError, match="prediction_type"):
+        preset.with_overrides(prediction_type="velocity")
+
+
+def test_the_diffusion_probe_measures_every_stage_on_a_batch(data):
+    from switchvla.training.diffusion_probe import ONE_STEP_TIMES, SAMPLING_STEPS, probe
+
+    torch.manual_seed(0)
+    model = families.build_model(tiny("diffusion")).eval()
+    inputs, targets = fixed_batch(data)
+    figures = probe(model, inputs, targets)
+    assert set(figures["sampled"]) == {str(n) for n in SAMPLING_STEPS}
+    assert set(figures["one_step"]) == {str(t) for t in ONE_STEP_TIMES}
+    values = [*figures["sampled"].values(), figures["chain_from_target"]]
+    values += [v for row in figures["one_step"].values() for v in row.values()]
+    assert all(np.isfinite(values)) and figures["samples"] == 8

@@ -49,10 +49,12 @@ class DiffusionConfig(BaselineConfig):
     #: Chi et al. clip to their [-1, 1] action range; the project's actions are mean/std
     #: normalised, and without a clip the first step (alpha_bar 0.017) amplifies errors ~8 times.
     clip_sample: float = 5.0
-    #: What the U-Net predicts: `sample` (the clean chunk) or `epsilon` (the noise).
-    prediction_type: str = "sample"
+    #: What the U-Net predicts: `sample` (the clean chunk) or `epsilon` (the noise). The
+    #: presets predict the clean chunk; the field's default is what a config written before it
+    #: existed meant (the first runs predicted epsilon).
+    prediction_type: str = "epsilon"
     #: DDIM timesteps: `trailing` (from t = train_steps - 1) or `leading` (to t = 0).
-    timestep_spacing: str = "trailing"
+    timestep_spacing: str = "leading"
 
     def validate(self) -> None:
         super().validate()
@@ -79,12 +81,14 @@ class DiffusionConfig(BaselineConfig):
 
 
 def cpu() -> DiffusionConfig:
-    return DiffusionConfig(preset="cpu")
+    return DiffusionConfig(preset="cpu", prediction_type="sample", timestep_spacing="trailing")
 
 
 def tiny() -> DiffusionConfig:
     return DiffusionConfig(
         preset="tiny",
+        prediction_type="sample",
+        timestep_spacing="trailing",
         down_dims=[16, 32],
         groups=4,
         step_embed_dim=16,
