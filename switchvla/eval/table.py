@@ -79,6 +79,8 @@ TABLES: dict[str, Table] = {
             PaperRow("SwitchVLA, paper (real robot)", ("95.9", "99.3", "95.1", "75.0"),
                      "95.6 / 83.3 / 79.2 / 58.3 / 54.2"),
             PaperRow("pi0, paper (real robot)", ("97.9", "50.1", "0.0", "32.0")),
+            PaperRow("MT-ACT, paper (real robot)", ("56.3", "0.0", "0.0", "4.9")),
+            PaperRow("DP, paper (real robot)", ("93.8", "13.2", "4.8", "13.2")),
         ),
         rows=(
             Row("scripted expert",
@@ -110,6 +112,8 @@ TABLES: dict[str, Table] = {
         paper=(
             PaperRow("SwitchVLA, paper (real robot)", ("100.0", "95.1", "96.5", "94.4")),
             PaperRow("pi0, paper (real robot)", ("100.0", "75.0", "0.0", "64.6")),
+            PaperRow("MT-ACT, paper (real robot)", ("50.0", "0.0", "0.0", "0.0")),
+            PaperRow("DP, paper (real robot)", ("83.3", "49.3", "0.0", "34.7")),
         ),
         rows=(
             Row("scripted expert",
@@ -201,12 +205,20 @@ def render_table(table: Table, results_dir: Path = RESULTS_DIR) -> str:
     lines.append("")
     lines.append(f"Over the {trials} trials of the measured rows: {unsafe} unsafe commands "
                  f"executed, {collisions} collisions. Files (`results/`):")
+    # Rows without a note share one line, so that a row costs the README one table line.
+    plain = [row for row in table.rows if not row.note]
+    if plain:
+        lines.append("- " + "; ".join(f"{_plain(row.label)}: {_files(row)}" for row in plain) + ".")
     for row in table.rows:
-        files = ", ".join(f"`{name}`" for name in row.files().values())
-        note = f"; {row.note.format(sequence=table.sequence)}" if row.note else ""
-        lines.append(f"- {_plain(row.label)}: {files}{note}.")
+        if row.note:
+            note = row.note.format(sequence=table.sequence)
+            lines.append(f"- {_plain(row.label)}: {_files(row)}; {note}.")
     lines.extend(f"- {note}" for note in table.notes)
     return "\n".join(lines) + "\n"
+
+
+def _files(row: Row) -> str:
+    return ", ".join(f"`{name}`" for name in row.files().values())
 
 
 def _plain(label: str) -> str:
