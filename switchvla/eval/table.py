@@ -142,6 +142,25 @@ def percent(rate: float) -> str:
     return f"{100.0 * float(rate):.1f}"
 
 
+def wilson(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % at the default z): unlike the normal
+    approximation it stays inside [0, 1] and is not empty at 0 or n successes, where a dozen
+    trials leave most of the doubt."""
+    if trials < 1:
+        raise ValueError(f"a Wilson interval needs at least one trial, got {trials}")
+    rate = successes / trials
+    scale = 1.0 + z * z / trials
+    centre = (rate + z * z / (2 * trials)) / scale
+    half = z * (rate * (1 - rate) / trials + z * z / (4 * trials * trials)) ** 0.5 / scale
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def rate_cell(rate: float, trials: int) -> str:
+    """'91.7 (65-99)': the rate and its 95 % Wilson interval, in %."""
+    low, high = wilson(round(float(rate) * trials), trials)
+    return f"{percent(rate)} ({100 * low:.0f}-{100 * high:.0f})"
+
+
 def read_summary(results_dir: Path, name: str) -> dict:
     path = Path(results_dir) / name
     if not path.is_file():
@@ -183,7 +202,7 @@ def measured_cells(row: Row, table: Table, results_dir: Path) -> list[str]:
             wanted = ("none",) if suite == "single" else CASES[1:]
             for case in wanted:
                 if case in summary["success"]:
-                    cases[case] = percent(summary["success"][case])
+                    cases[case] = rate_cell(summary["success"][case], _per_case(summary, suite))
         trials[suite] = str(_per_case(summary, suite))
     return [*(cases[c] for c in CASES), long, " / ".join(trials[s] for s in SUITES)]
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from switchvla.eval import table
-from switchvla.eval.table import END, START, Row, Table, embed, embedded, main, render
+from switchvla.eval.table import END, START, Row, Table, embed, embedded, main, render, wilson
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -67,8 +67,9 @@ def test_the_figures_come_from_the_files(tiny):
     lines = render(results, spec).splitlines()
     assert lines[0].startswith("| WS | No switch | Early | Mid | Late | LR1 per length |")
     # 0.75 of 4 trials; 9 pairwise trials over 3 cases; lengths in numeric order (2, 3, 10)
-    assert lines[2] == "| mine | 75.0 | 100.0 | 66.7 | 0.0 | 50.0 / 50.0 / 0.0 | 4 / 3 / 2 |"
-    assert lines[3] == "| single only | 75.0 |  |  |  |  | 4 / - / - |"
+    assert lines[2] == ("| mine | 75.0 (30-95) | 100.0 (44-100) | 66.7 (21-94) | 0.0 (0-56) "
+                        "| 50.0 / 50.0 / 0.0 | 4 / 3 / 2 |")
+    assert lines[3] == "| single only | 75.0 (30-95) |  |  |  |  | 4 / - / - |"
     assert lines[5].startswith("Over the 19 trials of the measured rows: 0 unsafe commands "
                                "executed, 1 collisions.")
     assert "`single.json`, `pairwise.json`, `long.json`" in lines[6]
@@ -77,7 +78,8 @@ def test_the_figures_come_from_the_files(tiny):
 def test_a_changed_file_changes_the_table(tiny):
     results, spec = tiny
     (results / "single.json").write_text(json.dumps(_summary({"none": 0.5}, 6)))
-    assert render(results, spec).splitlines()[2].startswith("| mine | 50.0 | 100.0 |")
+    row = render(results, spec).splitlines()[2]
+    assert row.startswith("| mine | 50.0 (19-81) | 100.0 (44-100) |")
 
 
 def test_a_missing_file_is_named(tiny):
@@ -105,3 +107,16 @@ def test_write_rewrites_only_the_block(tiny, tmp_path, monkeypatch, capsys):
 def test_a_document_without_markers_is_refused():
     with pytest.raises(ValueError, match="results-table:start"):
         embedded("# no block here\n")
+
+
+def test_wilson_intervals_match_their_closed_forms():
+    """At 0 and n successes the Wilson bounds are z^2 / (n + z^2) and n / (n + z^2)."""
+    z2 = 1.959964**2
+    low, high = wilson(0, 12)
+    assert low == 0.0 and abs(high - z2 / (12 + z2)) < 1e-12
+    low, high = wilson(12, 12)
+    assert high == 1.0 and abs(low - 12 / (12 + z2)) < 1e-12
+    low, high = wilson(6, 12)  # symmetric about one half
+    assert abs((low + high) / 2 - 0.5) < 1e-12 and 0.25 < low < 0.26
+    with pytest.raises(ValueError, match="at least one trial"):
+        wilson(0, 0)
