@@ -7,6 +7,7 @@ defaults:
   - criteria: default
   - perception: default
   - recovery: default
+  - phrasing: default
   - _self_
 
 seed: 0

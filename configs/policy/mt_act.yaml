@@ -23,6 +23,10 @@ use_previous_instruction: false
 use_contact: false
 use_behavior: false
 p_cur: 1.0
+# Probability that a training sample's instruction (each of l_pre and l_cur) is one of its
+# task's training paraphrases (configs/phrasing, switchvla/tasks/phrasing.py) instead of
+# the canonical instruction; 0: canonical only, as the shipped policies were trained.
+paraphrase_probability: 0.0
 # Episode frames after the robot is back within this of its start pose are not sampled
 # (null: all frames): at home, 'done, stay' and 'start, go' differ only by a few pixels.
 rest_tolerance: 0.05

@@ -3,12 +3,15 @@
 The split is by episode (a held-out episode shares no frame with training), stratified by task
 so every task is evaluated. Normalisation stats come from the training episodes only. Batches
 are numpy until `to_model` turns them into tensors, with each instruction's tokens looked up
-from a table computed once (four instructions, thousands of samples).
+from a table computed once: the tasks' canonical instructions (row = task index) and then their
+training paraphrases (`InstructionTable`), of which each training sample draws one per
+instruction with `paraphrase_probability`; the held-out batches keep the canonical ones, so
+their figures compare across runs.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -40,12 +43,53 @@ from switchvla.training.splits import split_episodes
 STATS_FRAMES = 4096
 
 
+@dataclass(frozen=True)
+class InstructionTable:
+    """The instruction strings of the token table: row t < n_tasks is task t's canonical
+    instruction, then each task's paraphrases (`rows[t]` their row numbers)."""
+
+    texts: tuple[str, ...]
+    rows: tuple[np.ndarray, ...]
+    probability: float = 0.0
+
+    @staticmethod
+    def build(
+        tasks: TaskTable, phrasings: Mapping[str, Sequence[str]], probability: float
+    ) -> InstructionTable:
+        if not 0.0 <= float(probability) <= 1.0:
+            raise ValueError(f"paraphrase_probability {probability}: must be in [0, 1]")
+        unknown = sorted(set(phrasings) - set(tasks.names))
+        if unknown:
+            raise ValueError(f"phrasings for {unknown}, not tasks of the data: {tasks.names}")
+        if probability > 0 and not any(phrasings.values()):
+            raise ValueError(f"paraphrase_probability {probability} but no phrasings given")
+        texts = list(tasks.instructions)
+        rows = []
+        for name in tasks.names:
+            extra = [t for t in dict.fromkeys(phrasings.get(name, ())) if t not in texts]
+            rows.append(np.arange(len(texts), len(texts) + len(extra), dtype=np.int64))
+            texts.extend(extra)
+        return InstructionTable(tuple(texts), tuple(rows), float(probability))
+
+    def draw(self, rng: np.random.Generator, tasks: np.ndarray) -> np.ndarray:
+        """Each task index kept (its canonical row) or, with `probability`, one of its
+        paraphrase rows; draws nothing at probability 0, so such runs are unchanged."""
+        if self.probability <= 0:
+            return tasks
+        out = tasks.copy()
+        for i, task in enumerate(tasks):
+            choices = self.rows[int(task)]
+            if len(choices) and rng.random() < self.probability:
+                out[i] = choices[int(rng.integers(len(choices)))]
+        return out
+
+
 @dataclass
 class Batch:
-    """One batch in numpy: conditions as task indices, targets not yet tensors."""
+    """One batch in numpy: conditions as instruction-table rows, targets not yet tensors."""
 
     state: np.ndarray  # (B, D) normalised
-    l_pre: np.ndarray  # (B,) task index
+    l_pre: np.ndarray  # (B,) row of the instruction table (= task index when canonical)
     l_cur: np.ndarray  # (B,)
     c_pre: np.ndarray  # (B,)
     behavior: np.ndarray  # (B,)
@@ -78,6 +122,8 @@ class TrainingData:
         c_pre_window: int = 4,
         c_pre_flip: float = 0.1,
         pose_estimator: str | Path | None = None,
+        phrasings: Mapping[str, Sequence[str]] | None = None,
+        paraphrase_probability: float = 0.0,
     ) -> None:
         """`rest_tolerance`: drop each episode's trailing frames back at its start pose
         (`sampling.frames_before_rest`); None keeps every frame. `c_pre_window`, `c_pre_flip`:
@@ -85,7 +131,9 @@ class TrainingData:
         several datasets (`switchvla.data.union`): one policy for several scenes, whose switch
         samples pair tasks of one scene only. `pose_estimator` (state observation only): train
         on the poses that estimator reads off the images instead of the recorded ones
-        (`pose_estimation.estimated_poses`), the input the policy gets once it is attached."""
+        (`pose_estimation.estimated_poses`), the input the policy gets once it is attached.
+        `phrasings` (task name -> paraphrases, `switchvla.tasks.phrasing`): each training
+        sample's instructions are one of them with `paraphrase_probability`."""
         self.reader = DatasetUnion.open(root)
         self.config = config
         if self.reader.num_episodes == 0:
@@ -108,6 +156,9 @@ class TrainingData:
         )
         self.arrays = self.reader.arrays
         self.tasks = TaskTable(list(self.reader.task_names), list(self.reader.tasks))
+        self.instructions = InstructionTable.build(
+            self.tasks, phrasings or {}, paraphrase_probability
+        )
         self.scenes = self.reader.scenes
         self.object_names = list(spec.object_names)
         self.home_poses = self._home_poses(limits)
@@ -225,9 +276,9 @@ class TrainingData:
         return np.concatenate([np.arange(*self.sample_bounds[e]) for e in episodes])
 
     def tokens(self) -> InstructionTokens:
-        """The (n_tasks, L, ...) instruction table, computed once."""
+        """The (rows, L, ...) instruction table (`InstructionTable`), computed once."""
         if self.instruction_tokens is None:
-            self.instruction_tokens = self.processor.instructions(self.tasks.instructions)
+            self.instruction_tokens = self.processor.instructions(list(self.instructions.texts))
         return self.instruction_tokens
 
     # --- batches ------------------------------------------------------------------------------
@@ -239,9 +290,12 @@ class TrainingData:
         frames = self.train_frames if episodes is None else self.frames_of(episodes)
         if len(frames) == 0:
             raise ValueError("no frames to sample from (empty split)")
-        return self.batch_at(rng, rng.choice(frames, size=batch_size))
+        return self.batch_at(rng, rng.choice(frames, size=batch_size), paraphrase=True)
 
-    def batch_at(self, rng: np.random.Generator, frames: np.ndarray) -> Batch:
+    def batch_at(
+        self, rng: np.random.Generator, frames: np.ndarray, paraphrase: bool = False
+    ) -> Batch:
+        """The samples at `frames`; `paraphrase`: instructions drawn from the paraphrases."""
         arrays = self.arrays
         episode_of = arrays.episode_index[frames]
         samples = []
@@ -258,10 +312,14 @@ class TrainingData:
             )
         actions = np.stack([s.actions for s in samples])
         processor = self.processor
+        l_pre = np.array([s.l_pre for s in samples], dtype=np.int64)
+        l_cur = np.array([s.l_cur for s in samples], dtype=np.int64)
+        if paraphrase:
+            l_pre, l_cur = self.instructions.draw(rng, l_pre), self.instructions.draw(rng, l_cur)
         batch = Batch(
             state=processor.state(arrays.state[frames]),
-            l_pre=np.array([s.l_pre for s in samples], dtype=np.int64),
-            l_cur=np.array([s.l_cur for s in samples], dtype=np.int64),
+            l_pre=l_pre,
+            l_cur=l_cur,
             c_pre=np.array([s.c_pre for s in samples], dtype=np.float32),
             behavior=np.array([s.behavior for s in samples], dtype=np.int64),
             contact=np.array([s.contact for s in samples], dtype=np.float32),

@@ -71,6 +71,9 @@ from switchvla.policies.checkpoint import (
 from switchvla.policies.switchvla.configuration_switchvla import make_config
 from switchvla.policies.switchvla.modeling_switchvla import count_parameters
 from switchvla.policies.switchvla.policy_switchvla import InferenceSettings
+from switchvla.sim.scene_config import SceneConfig
+from switchvla.tasks.phrasing import Phrasebook
+from switchvla.tasks.spec import load_tasks
 from switchvla.training.batches import TrainingData, to_model
 from switchvla.training.ema import EMA
 from switchvla.training.heldout import evaluate
@@ -305,6 +308,19 @@ def learning_rate(settings: TrainSettings, step: int) -> float:
 RESUME_KEYS = ("dataset", "policy", "scene")
 
 
+def training_phrasings(
+    raw: dict[str, Any], robot: RobotConfig, data_tasks: set[str]
+) -> dict[str, list[str]]:
+    """The training paraphrases (`configs/phrasing`) of the scene's tasks the data holds."""
+    try:
+        scene = SceneConfig.from_dict(raw["scene"])
+        tasks = load_tasks(list(scene.task_entries), scene, tuple(a.name for a in robot.arms))
+        book = Phrasebook.from_dict(raw.get("phrasing") or {})
+        return {t.name: book.phrasings(t, "train") for t in tasks if t.name in data_tasks}
+    except ValueError as error:
+        raise ConfigError(f"policy.paraphrase_probability > 0: {error}") from None
+
+
 def write_resolved_config(run_dir: Path, raw: dict[str, Any], resuming: bool) -> None:
     """Write `config.yaml`; refuse to resume a run with another dataset, policy or scene."""
     path = run_dir / "config.yaml"
@@ -448,6 +464,13 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     trained_robot = data_robot(union, robot, raw["dataset"])
     config = model_config_from(policy_raw, object_names, robot.gripper_indices, robot.command_dim)
     limits = path_limits(raw)
+    # absent (older configs): canonical instructions only
+    paraphrase_probability = float(policy_raw.get("paraphrase_probability", 0.0))
+    phrasings = (
+        training_phrasings(raw, robot, set(union.task_names))
+        if paraphrase_probability > 0
+        else None
+    )
     if process.main:
         run_dir.mkdir(parents=True, exist_ok=True)
         write_resolved_config(run_dir, raw, resuming=(checkpoints / RESUME_FILE).is_file())
@@ -463,6 +486,8 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             c_pre_window=int(policy_raw.get("c_pre_window", 0)),
             c_pre_flip=float(policy_raw.get("c_pre_flip", 0.0)),
             pose_estimator=policy_raw.get("pose_estimator"),
+            phrasings=phrasings,
+            paraphrase_probability=paraphrase_probability,
             holdout_fraction=settings.holdout_fraction,
             split_seed=settings.split_seed,
             cache_dir=run_dir / "cache",
