@@ -33,7 +33,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         help="'scripted', a checkpoint path, or a policy server: ws://HOST:PORT[?timeout_s=T]",
     )
     source = parser.add_mutually_exclusive_group()
-    source.add_argument("--suite", default="pairwise", help="single, pairwise or long")
+    source.add_argument(
+        "--suite",
+        default="pairwise",
+        help="single, pairwise, long or paraphrase (single and pairwise in held-out phrasings)",
+    )
     source.add_argument("--scenario", type=Path, help="a scenario YAML file")
     parser.add_argument("--trials", type=cli.integer(1), default=12, help="trials per scenario")
     parser.add_argument("--out", type=cli.folder, required=True)

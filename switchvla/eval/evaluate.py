@@ -144,6 +144,7 @@ def evaluation_setup(
     camera views, then the user's overrides; a scenario file, else the built-in `suite`.
     Raises a `UserError` (checkpoint, config, scenario) with a message for the user."""
     from switchvla.eval.scenario import builtin_suite
+    from switchvla.tasks.phrasing import Phrasebook
 
     brought = policy_overrides(policy, overrides, scene)
     flag = "true" if render else "false"
@@ -153,7 +154,8 @@ def evaluation_setup(
         scenarios = [read_scenario(scenario_file, config)]
     else:
         try:
-            scenarios = builtin_suite(suite, scene, config.tasks)
+            book = Phrasebook.from_dict(config.raw["phrasing"]) if suite == "paraphrase" else None
+            scenarios = builtin_suite(suite, scene, config.tasks, book)
         except ValueError as error:
             raise ScenarioError(f"--suite {suite}: {error}") from error
     return composed, config, scenarios

@@ -1,5 +1,7 @@
 """Switching scenarios: a task sequence and, per switch, the trigger that sends the next
-instruction. Built-in suites: `single`, `pairwise`, `long` (the paper's LR1 and LR2).
+instruction. Built-in suites: `single`, `pairwise`, `long` (the paper's LR1 and LR2), and
+`paraphrase`: `single` and `pairwise` said in held-out phrasings (`switchvla.tasks.phrasing`),
+one drawn per scenario and task from the scenario's name, so a rerun says the same words.
 
 A scenario file is parsed into typed values at the boundary, so nothing wrong reaches a trial:
 a NaN pose, an object off the table or on the plate, `switches: banana` or a negative time
@@ -11,7 +13,7 @@ from __future__ import annotations
 import itertools
 import math
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +23,7 @@ import yaml
 from switchvla.errors import ScenarioError
 from switchvla.sim.placement import placement_problems
 from switchvla.sim.scene_config import SceneConfig
+from switchvla.tasks.phrasing import Phrasebook
 from switchvla.tasks.spec import TaskSpec, find_task
 
 TRIGGERS = ("early", "mid", "late", "time")
@@ -244,10 +247,35 @@ def load_scenario_file(
     return parse_scenario(raw, tasks, name=path.stem, scene=scene, where=where)
 
 
-SUITES = ("single", "pairwise", "long")
+SUITES = ("single", "pairwise", "long", "paraphrase")
+PARAPHRASE = ":paraphrase"
 
 
-def builtin_suite(suite: str, scene: str, tasks: tuple[TaskSpec, ...]) -> list[Scenario]:
+def paraphrased(
+    scenarios: list[Scenario], tasks: tuple[TaskSpec, ...], book: Phrasebook
+) -> list[Scenario]:
+    """Each scenario with a held-out phrasing per task, drawn from its name and position."""
+    out = []
+    for scenario in scenarios:
+        specs = scenario.resolve(tasks)
+        said = tuple(
+            book.sample(task, "held_out", 1, seed=f"{scenario.name}:{index}")[0]
+            for index, task in enumerate(specs)
+        )
+        out.append(replace(scenario, name=scenario.name + PARAPHRASE, instructions=said))
+    return out
+
+
+def builtin_suite(
+    suite: str, scene: str, tasks: tuple[TaskSpec, ...], book: Phrasebook | None = None
+) -> list[Scenario]:
+    """The scenarios of a built-in suite; `paraphrase` needs the phrasebook `book`."""
+    if suite == "paraphrase":
+        if book is None:
+            raise ValueError("the paraphrase suite needs a phrasebook (configs/phrasing)")
+        book.check(tasks)
+        plain = builtin_suite("single", scene, tasks) + builtin_suite("pairwise", scene, tasks)
+        return paraphrased(plain, tasks, book)
     if suite == "single":
         return [Scenario(name=t.id, tasks=(t.name,), switches=()) for t in tasks]
     if suite == "pairwise":

@@ -137,7 +137,7 @@ class Phrasebook:
         result.discard(task.instruction)
         return sorted(result)
 
-    def sample(self, task: TaskSpec, split: str, count: int, seed: int) -> list[str]:
+    def sample(self, task: TaskSpec, split: str, count: int, seed: int | str) -> list[str]:
         """`count` phrasings of `task` drawn without replacement (all if fewer), seeded."""
         every = self.phrasings(task, split)
         if count >= len(every):

@@ -95,3 +95,28 @@ def test_the_shipped_scenario_files_parse_on_their_scene(file, scene):
     resolved = scenario.resolve(tasks)  # ids and names both resolve to the scene's tasks
     assert resolved and all(task in tasks for task in resolved)
     assert len(scenario.switches) == len(scenario.tasks) - 1
+
+
+def test_the_paraphrase_suite_says_single_and_pairwise_in_held_out_words():
+    from switchvla.config import load_config
+    from switchvla.eval.scenario import builtin_suite
+    from switchvla.tasks.phrasing import Phrasebook
+
+    config = load_config(["scene=workstation1"])
+    book = Phrasebook.from_dict(config.raw["phrasing"])
+    suite = builtin_suite("paraphrase", "workstation1", config.tasks, book)
+    plain = builtin_suite("single", "workstation1", config.tasks) + builtin_suite(
+        "pairwise", "workstation1", config.tasks
+    )
+    assert [s.name for s in suite] == [s.name + ":paraphrase" for s in plain]
+    assert [s.case for s in suite] == [s.case for s in plain]
+    for scenario in suite:
+        for index, task in enumerate(scenario.resolve(config.tasks)):
+            said = scenario.instruction(index, task)
+            assert said in book.phrasings(task, "held_out")
+    # seeded by the scenario's name: the same words every run, different across scenarios
+    again = builtin_suite("paraphrase", "workstation1", config.tasks, book)
+    assert [s.instructions for s in again] == [s.instructions for s in suite]
+    assert len({s.instructions[0] for s in suite}) > 10
+    with pytest.raises(ValueError, match="needs a phrasebook"):
+        builtin_suite("paraphrase", "workstation1", config.tasks)
