@@ -9,6 +9,7 @@ p + sqrt(r^2 - d^2) and the upper end at least p - sqrt(r^2 - d^2).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,3 +67,28 @@ def point_segment_distance(points: np.ndarray, capsule: Capsule) -> np.ndarray:
     t = np.clip((points - capsule.a) @ ab / denom, 0.0, 1.0)
     closest = capsule.a + np.outer(t, ab)
     return np.linalg.norm(points - closest, axis=1)
+
+
+def fit_capsules(points: np.ndarray, count: int, padding: float = 0.0) -> list[Capsule]:
+    """`count` capsules that together cover `points`: the cloud cut into slabs of equal length
+    along the single best capsule's axis, each slab covered by its own smallest capsule.
+
+    A link whose one capsule is too coarse (an elbow housing beside its upper arm: capsules
+    that overlap where the meshes do not) gets several. Every point lies in some slab, so the
+    union covers the cloud; each slab's capsule is at most as fat as the whole link's.
+    """
+    if count < 1:
+        raise ValueError(f"capsule count must be at least 1, got {count}")
+    points = np.asarray(points, dtype=float)
+    whole = fit_capsule(points)
+    if count == 1 or whole.length == 0.0:
+        return [Capsule(a=whole.a, b=whole.b, radius=whole.radius + padding)]
+    axis = (whole.b - whole.a) / whole.length
+    axial = points @ axis
+    edges = np.linspace(axial.min(), axial.max(), count + 1)
+    capsules = []
+    for low, high in itertools.pairwise(edges):
+        slab = points[(axial >= low) & (axial <= high)]
+        if len(slab) >= 2:
+            capsules.append(fit_capsule(slab, padding=padding))
+    return capsules

@@ -215,6 +215,25 @@ class CollisionConfig:
     capsule_padding: float
     environment_exempt_links: tuple[str, ...]
     extra_disabled_pairs: tuple[tuple[str, str], ...] = ()
+    #: Capsules fitted to a link's collision geometry where one is too coarse (link name, in
+    #: the arm's URDF, to a count >= 1; the rest get one): `robots.capsule_fit.fit_capsules`.
+    capsules_per_link: dict[str, int] = field(default_factory=dict)
+
+
+def _capsule_counts(raw: Any) -> dict[str, int]:
+    """`collision.capsules_per_link`: link name -> a whole number of capsules >= 1."""
+    if not isinstance(raw, dict):
+        raise ConfigError(
+            f"robot.collision.capsules_per_link: a mapping link -> count, got {raw!r}"
+        )
+    counts = {}
+    for link, count in raw.items():
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise ConfigError(
+                f"robot.collision.capsules_per_link.{link}: a whole number >= 1, got {count!r}"
+            )
+        counts[str(link)] = count
+    return counts
 
 
 @dataclass(frozen=True)
@@ -272,6 +291,7 @@ class RobotConfig:
                     extra_disabled_pairs=tuple(
                         tuple(pair) for pair in collision.get("extra_disabled_pairs", ())
                     ),
+                    capsules_per_link=_capsule_counts(collision.get("capsules_per_link") or {}),
                 ),
                 arm_acceleration_limit=tuple(float(v) for v in raw["arm_acceleration_limit"]),
                 colors={k: tuple(v) for k, v in raw.get("colors", {}).items()},

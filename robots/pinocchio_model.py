@@ -14,11 +14,12 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from robots.capsule_fit import Capsule, fit_capsule
+from robots.capsule_fit import Capsule, fit_capsules
 from robots.description import RobotConfig
 from robots.obstacles import BoxObstacle
 from robots.transforms import align_z_to
 from robots.urdf import collision_points
+from switchvla.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,15 @@ class CollisionPair:
     first: str
     second: str
     kind: str  # "self" (same arm), "cross" (arm-arm) or "environment"
+
+
+#: A link with several capsules names them `<link>#0`, `<link>#1`, ...
+PIECE = "#"
+
+
+def link_of(geometry_name: str) -> str:
+    """The link a capsule belongs to (its name without the `#k` of a link's k-th capsule)."""
+    return geometry_name.split(PIECE, 1)[0]
 
 
 def _se3(matrix: np.ndarray) -> pin.SE3:
@@ -143,19 +153,30 @@ class RobotKinematics:
     # --- collision geometry ------------------------------------------------------------------
     def _build_geometry(self) -> pin.GeometryModel:
         geometry = pin.GeometryModel()
-        padding = self.config.collision.capsule_padding
+        collision = self.config.collision
+        counts = collision.capsules_per_link
         for arm in self.config.arms:
-            for link, points in collision_points(self.config.arm_urdf_text(arm)).items():
-                capsule = fit_capsule(points, padding=padding)
-                self.capsules[link] = capsule
-                frame = self.model.frames[self.frame_id(link)]
-                shape = coal.Capsule(capsule.radius, capsule.length)  # (radius, full length)
-                placement = frame.placement * _se3(_capsule_placement(capsule))
-                geometry.addGeometryObject(
-                    pin.GeometryObject(
-                        link, frame.parentJoint, self.frame_id(link), placement, shape
-                    )
+            clouds = collision_points(self.config.arm_urdf_text(arm))
+            unknown = sorted(set(counts) - {link[len(arm.prefix) :] for link in clouds})
+            if unknown:
+                raise ConfigError(
+                    f"robot.collision.capsules_per_link names {unknown}, not links with "
+                    f"collision geometry; valid: {sorted(k[len(arm.prefix) :] for k in clouds)}"
                 )
+            for link, points in clouds.items():
+                count = counts.get(link[len(arm.prefix) :], 1)
+                capsules = fit_capsules(points, count, padding=collision.capsule_padding)
+                frame = self.model.frames[self.frame_id(link)]
+                for index, capsule in enumerate(capsules):
+                    name = link if len(capsules) == 1 else f"{link}{PIECE}{index}"
+                    self.capsules[name] = capsule
+                    shape = coal.Capsule(capsule.radius, capsule.length)  # (radius, full length)
+                    placement = frame.placement * _se3(_capsule_placement(capsule))
+                    geometry.addGeometryObject(
+                        pin.GeometryObject(
+                            name, frame.parentJoint, self.frame_id(link), placement, shape
+                        )
+                    )
         for obstacle in self.obstacles:
             shape = coal.Box(*obstacle.size)
             geometry.addGeometryObject(
@@ -182,15 +203,15 @@ class RobotKinematics:
             if objects[i].parentJoint == 0 and objects[j].parentJoint == 0:
                 continue  # both fixed to the world: their distance never changes
             if arm_i is None or arm_j is None:
-                link = (first if arm_i is not None else second).split("/")[-1]
+                link = link_of(first if arm_i is not None else second).split("/")[-1]
                 if link in exempt:
                     continue
                 kind = "environment"
             elif arm_i == arm_j:
                 local = frozenset(
                     (
-                        first[len(config.arms[arm_i].prefix) :],
-                        second[len(config.arms[arm_j].prefix) :],
+                        link_of(first)[len(config.arms[arm_i].prefix) :],
+                        link_of(second)[len(config.arms[arm_j].prefix) :],
                     )
                 )
                 if local in disabled or self._adjacent(first, second):
@@ -204,8 +225,8 @@ class RobotKinematics:
 
     def _adjacent(self, first: str, second: str) -> bool:
         """Links on the same joint or on a parent/child joint pair never count as collisions."""
-        a = self.model.frames[self.frame_id(first)].parentJoint
-        b = self.model.frames[self.frame_id(second)].parentJoint
+        a = self.model.frames[self.frame_id(link_of(first))].parentJoint
+        b = self.model.frames[self.frame_id(link_of(second))].parentJoint
         return a == b or self.model.parents[a] == b or self.model.parents[b] == a
 
     def distances(self, command: np.ndarray) -> np.ndarray:

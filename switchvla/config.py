@@ -253,8 +253,9 @@ def _check_home(robot: RobotConfig, scene: SceneConfig, raw: dict[str, Any]) -> 
         more = f" and {len(overlaps) - 6} more" if len(overlaps) > 6 else ""
         raise ConfigError(
             f"robot.home_arm of {robot.name!r} is not collision-free in scene {scene.name!r}: "
-            f"{', '.join(overlaps[:6])}{more}; move the home pose or mounts, or list a pair "
-            "that overlaps at every configuration in robot.collision.extra_disabled_pairs"
+            f"{', '.join(overlaps[:6])}{more}; move the home pose or mounts, give a link whose "
+            "one capsule is too coarse several (robot.collision.capsules_per_link), or list a "
+            "pair that overlaps at every configuration in robot.collision.extra_disabled_pairs"
         )
     _HOMES_CHECKED.add(key)
 

@@ -25,3 +25,30 @@ def test_padding_grows_the_radius_only():
     plain, padded = fit_capsule(points), fit_capsule(points, padding=0.01)
     assert abs(padded.radius - plain.radius - 0.01) < 1e-12
     np.testing.assert_allclose(padded.a, plain.a)
+
+
+def test_several_capsules_cover_the_cloud_and_hug_an_l_shape_tighter():
+    """An L-shaped cloud (an upper arm and its elbow housing): one capsule swallows the corner's
+    empty space, two cover the same points with less volume."""
+    from robots.capsule_fit import _volume, fit_capsules
+
+    rng = np.random.default_rng(2)
+    arm = rng.uniform([-0.02, -0.02, 0.0], [0.02, 0.02, 0.3], size=(400, 3))
+    housing = rng.uniform([0.0, -0.03, 0.24], [0.15, 0.03, 0.3], size=(300, 3))
+    points = np.concatenate([arm, housing])
+    one = fit_capsules(points, 1)
+    two = fit_capsules(points, 2, padding=0.004)
+    assert len(one) == 1 and len(two) == 2
+    covered = np.min([point_segment_distance(points, c) - c.radius for c in two], axis=0)
+    assert np.all(covered <= 1e-9)
+    assert all(c.radius >= 0.004 for c in two)
+    assert sum(_volume(c) for c in fit_capsules(points, 2)) < 0.8 * _volume(one[0])
+
+
+def test_a_capsule_count_below_one_is_refused():
+    import pytest
+
+    from robots.capsule_fit import fit_capsules
+
+    with pytest.raises(ValueError, match="at least 1"):
+        fit_capsules(np.zeros((4, 3)), 0)

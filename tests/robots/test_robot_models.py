@@ -87,3 +87,49 @@ def test_mujoco_and_pinocchio_hand_frames_agree():
     assert all(
         env.model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT for i in range(env.model.nu)
     )
+
+
+def test_a_link_may_get_several_capsules():
+    """`collision.capsules_per_link`: the link's capsules are `<link>#k`, they cover its
+    geometry together, pairs among them are skipped (one rigid body) and pairs with other
+    links keep the link's SRDF and adjacency rules; a link without collision geometry is named."""
+    import pytest
+
+    from robots.capsule_fit import point_segment_distance
+    from robots.pinocchio_model import link_of
+    from switchvla.errors import ConfigError
+
+    base = load_config()
+    kinematics = RobotKinematics(
+        load_config(["+robot.collision.capsules_per_link={panda_link5: 3}"]).robot
+    )
+    plain = RobotKinematics(base.robot)
+    pieces = [f"left/panda_link5#{k}" for k in range(3)]
+    assert (
+        all(p in kinematics.capsules for p in pieces)
+        and "left/panda_link5" not in kinematics.capsules
+    )
+    points = collision_points(base.robot.arm_urdf_text(base.robot.arms[0]))["left/panda_link5"]
+    gaps = [
+        point_segment_distance(points, kinematics.capsules[p]) - kinematics.capsules[p].radius
+        for p in pieces
+    ]
+    assert np.all(np.min(gaps, axis=0) <= 1e-9)
+    names = {(p.first, p.second) for p in kinematics.pairs}
+    assert not any(
+        a.startswith("left/panda_link5#") and b.startswith("left/panda_link5#") for a, b in names
+    )
+
+    def partners(kin, name):
+        return {
+            link_of(b if a == name else a)
+            for a, b in ((p.first, p.second) for p in kin.pairs)
+            if name in (a, b)
+        }
+
+    for piece in pieces:  # each piece pairs with the links the whole link paired with
+        assert partners(kinematics, piece) == partners(plain, "left/panda_link5")
+    with pytest.raises(ConfigError, match=r"capsules_per_link names \['panda_link9'\]"):
+        RobotKinematics(load_config(["+robot.collision.capsules_per_link={panda_link9: 2}"]).robot)
+    with pytest.raises(ConfigError, match=r"capsules_per_link\.panda_link5: a whole number"):
+        load_config(["+robot.collision.capsules_per_link={panda_link5: 0}"])
