@@ -67,6 +67,7 @@ from switchvla.policies.checkpoint import (
     resolve_checkpoint,
     save_checkpoint,
     save_resume,
+    trained_robot,
 )
 from switchvla.policies.switchvla.configuration_switchvla import make_config
 from switchvla.policies.switchvla.modeling_switchvla import count_parameters
@@ -377,17 +378,30 @@ def path_limits(raw: dict[str, Any]) -> PathLimits:
 
 
 def initialise_from(
-    path: str, model: torch.nn.Module, ema: EMA, config: Any, data: TrainingData
+    path: str,
+    model: torch.nn.Module,
+    ema: EMA,
+    config: Any,
+    data: TrainingData,
+    robot: RobotConfig | None = None,
 ) -> None:
     """Load a policy checkpoint's EMA weights into the model and its EMA copy.
 
-    The model configs must match (otherwise the weights mean something else); other
-    normalisation stats (another dataset) only warn: fine-tuning on new data is legitimate.
+    The model configs must match (otherwise the weights mean something else), and so must the
+    robot where both record one (the same command size on another robot is other commands);
+    other normalisation stats (another dataset) only warn: fine-tuning on new data is legitimate.
     """
     try:
         source = read_checkpoint(path)
     except CheckpointError as error:
         raise ConfigError(f"train.init_from: {error}") from None
+    if robot is not None:
+        trained, where = trained_robot(resolve_checkpoint(path), source)
+        if trained is not None and (differences := trained.differences(robot.identity)):
+            raise ConfigError(
+                f"train.init_from={path} was trained on another robot: "
+                + describe(differences, where, f"robot={robot.name}")
+            )
     if source.model_config.to_dict() != config.to_dict():
         theirs, ours = source.model_config.to_dict(), config.to_dict()
         differ = sorted(k for k in set(theirs) | set(ours) if theirs.get(k) != ours.get(k))
@@ -461,7 +475,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
     if scene not in union.scenes:
         raise ConfigError(f"scene={scene} but dataset {raw['dataset']} holds scenes {union.scenes}")
     robot = RobotConfig.from_dict(raw["robot"])
-    trained_robot = data_robot(union, robot, raw["dataset"])
+    recorded_robot = data_robot(union, robot, raw["dataset"])
     config = model_config_from(policy_raw, object_names, robot.gripper_indices, robot.command_dim)
     limits = path_limits(raw)
     # absent (older configs): canonical instructions only
@@ -527,7 +541,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
         if process.main:
             log.info("resuming %s at step %d", run_dir, start_step)
     elif settings.init_from:
-        initialise_from(settings.init_from, model, ema, config, data)
+        initialise_from(settings.init_from, model, ema, config, data, robot)
         if process.main:
             log.info("initialised from %s", settings.init_from)
     ema.model.to(process.device)
@@ -561,7 +575,7 @@ def train(raw: dict[str, Any], settings: TrainSettings, process: Process) -> Non
             step=step,
             wrist_camera=data.reader.spec.wrist_camera,
             top_cameras=data.reader.top_cameras,
-            robot=trained_robot,
+            robot=recorded_robot,
             inference=inference.to_dict(),
             training={
                 "model": model.state_dict(),

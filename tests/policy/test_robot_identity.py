@@ -178,3 +178,38 @@ def test_an_estimator_of_another_robots_data_is_refused_by_attach_and_load(
     (other / ESTIMATOR_CONFIG).write_text(json.dumps(raw))
     with pytest.raises(ValueError, match=r"robot\.name 'dual_xarm7' in the estimator"):
         attach(other / "pose_estimator.safetensors", state_policy, tmp_path / "refused")
+
+
+def test_init_from_a_checkpoint_of_another_robot_is_refused(state_policy, tmp_path, xarm, capsys):
+    """Fine-tuning starts from weights that mean the same commands: a dual-Panda policy is no
+    start for the xArm7 pair, though both take 16 commands and the model configs agree."""
+    identity = xarm.robot.identity
+    recorded = make_dataset(tmp_path / "xarm-data", episodes_per_task=1)
+    sidecar = recorded / "meta" / "switchvla.json"
+    raw = json.loads(sidecar.read_text())
+    raw["spec"].update(
+        robot_type=identity.name, joint_names=list(identity.joint_names), robot=identity.to_dict()
+    )
+    sidecar.write_text(json.dumps(raw))
+    run = tmp_path / "run"
+    args = command(recorded, run, 2, "policy.observation=state", "robot=dual_xarm7")
+    assert train_policy([*args, f"train.init_from={state_policy}"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith(f"error: train.init_from={state_policy} was trained on another robot:")
+    assert "robot.name 'dual_panda' in the checkpoint, 'dual_xarm7' robot=dual_xarm7" in error
+
+
+def test_a_served_policy_for_another_robot_is_refused(panda, xarm):
+    from switchvla.policies.remote.protocol import RemotePolicyError, ServedMetadata
+    from switchvla.policies.remote.setup import check_served
+
+    served = ServedMetadata.for_config(panda, policy="p", identity="x", cameras=[])
+    assert served.robot == panda.robot.identity.to_dict()
+    check_served(served, panda, "ws://h:1")
+    with pytest.raises(
+        RemotePolicyError, match=r"it acts for another robot: robot\.name 'dual_panda' served"
+    ):
+        check_served(served, xarm, "ws://h:1")
+    older = dataclasses.replace(served, robot=None)  # a server from before robot identities
+    with pytest.raises(RemotePolicyError, match="it commands"):
+        check_served(older, xarm, "ws://h:1")  # still caught by the command names

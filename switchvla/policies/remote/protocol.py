@@ -45,7 +45,8 @@ class RemotePolicyError(UserError, RuntimeError):
 class ServedMetadata:
     """What a served policy is and needs: `identity` (a digest of its files), the scenes and
     tasks it serves, the cameras it reads (none: no images travel), the views it was trained
-    with (None: the client's own), the command layout it acts in, and the control rate."""
+    with (None: the client's own), the command layout it acts in, the control rate, and the
+    identity of the robot it acts for (`robots.identity`; None from servers before it)."""
 
     policy: str
     identity: str
@@ -56,6 +57,7 @@ class ServedMetadata:
     control_hz: float
     wrist_camera: dict[str, Any] | None = None
     top_camera: dict[str, Any] | None = None
+    robot: dict[str, Any] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
@@ -74,6 +76,7 @@ class ServedMetadata:
             control_hz=float(config.sim.control_hz),
             wrist_camera=config.robot.wrist_camera.to_dict() if views else None,
             top_camera=config.scene.top_camera.to_dict() if views else None,
+            robot=config.robot.identity.to_dict(),
         )
 
     def to_dict(self) -> dict[str, Any]:

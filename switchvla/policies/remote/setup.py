@@ -4,6 +4,7 @@ tasks, command layout and cameras are checked against the evaluation's config.""
 
 from __future__ import annotations
 
+from robots.identity import RobotIdentity, describe
 from switchvla.config import AppConfig
 from switchvla.policies.recorded_views import views_as_overrides
 from switchvla.policies.remote.client import served_metadata
@@ -25,6 +26,13 @@ def check_served(metadata: ServedMetadata, config: AppConfig, spec: str) -> None
     """The served policy acts on this config's robot, scene, tasks and cameras, or a
     `RemotePolicyError` names what differs."""
     problems = []
+    if metadata.robot is not None:
+        try:
+            served = RobotIdentity.from_dict(metadata.robot)
+        except (TypeError, ValueError, KeyError) as error:
+            raise RemotePolicyError(f"{spec} sent a bad robot identity ({error})") from None
+        if differences := served.differences(config.robot.identity):
+            problems.append("it acts for another robot: " + describe(differences, "served", "here"))
     if list(metadata.command_names) != list(config.robot.command_names):
         problems.append(
             f"it commands {metadata.command_names}, robot {config.robot.name!r} takes "
