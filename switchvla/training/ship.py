@@ -35,9 +35,11 @@ from switchvla.io_utils import atomic_path
 from switchvla.policies.checkpoint import (
     CHECKPOINT_DIR,
     CheckpointError,
+    PolicyCheckpoint,
     read_checkpoint,
     resolve_checkpoint,
     save_checkpoint,
+    trained_robot,
 )
 from switchvla.training.estimator_card import STATE_OBSERVATION
 
@@ -201,15 +203,21 @@ def task_names(scene: str) -> list[str]:
 
 
 def sampler_summary(policy) -> str:
+    paraphrase = float(policy.get("paraphrase_probability", 0.0))
+    words = (
+        f"; instructions paraphrased with p {paraphrase} (configs/phrasing)"
+        if paraphrase > 0
+        else "; canonical instructions only"
+    )
     if float(policy.p_cur) >= 1.0:
-        return f"P_cur {policy.p_cur} (forward samples only)"
+        return f"P_cur {policy.p_cur} (forward samples only){words}"
     window, flip = policy.get("c_pre_window"), policy.get("c_pre_flip")
     c_pre = (
         "c_pre = c_t in switch samples (Algorithm 1)"
         if window is None
         else f"switch-sample c_pre from a frame within {window} frames, flipped with p {flip}"
     )
-    return f"P_cur {policy.p_cur}, {c_pre}, loss weights {dict(policy.loss_weights)}"
+    return f"P_cur {policy.p_cur}, {c_pre}, loss weights {dict(policy.loss_weights)}{words}"
 
 
 def mount_summary(mount: dict | None) -> str:
@@ -316,6 +324,20 @@ def reproduce_commands(run: Path, allow_pickle: bool = False) -> list[str]:
     return chain
 
 
+def robot_summary(folder: Path, checkpoint: PolicyCheckpoint) -> str:
+    """The robot the policy acts for (its identity: loading it on another robot is refused)."""
+    identity, where = trained_robot(resolve_checkpoint(folder), checkpoint)
+    if identity is None:
+        return "not recorded (a checkpoint from before robot identities; it loads on any robot)"
+    mounts = "; ".join(
+        f"{m.arm} at ({', '.join(f'{v:g}' for v in m.base_xyz)}) m" for m in identity.mounts
+    )
+    return (
+        f"`{identity.name}` ({where}): {len(identity.joint_names)} commands, "
+        f"gripper `{identity.gripper_joint}` in {identity.gripper_units}; {mounts}"
+    )
+
+
 def model_card(run: Path, dest_name: str, allow_pickle: bool = False) -> str:
     checkpoint = read_checkpoint(run / CHECKPOINT_DIR, allow_pickle=allow_pickle)
     config = OmegaConf.load(run / "config.yaml")
@@ -405,6 +427,7 @@ def model_card(run: Path, dest_name: str, allow_pickle: bool = False) -> str:
 | | |
 |---|---|
 | scene / tasks | {checkpoint.scene}: {tasks} |
+| robot | {robot_summary(run / CHECKPOINT_DIR, checkpoint)} |
 | model | {family}preset `{model.preset}`, {params:,} parameters, observation \
 `{model.observation}` \
 ({observed}), K = {model.chunk_size}, language `{model.language}` |

@@ -286,6 +286,8 @@ def test_ship_copies_the_run_and_writes_a_model_card(dataset_dir, tmp_path):
     assert "2 steps x batch 4 = 8 samples" in card
     assert "then cosine to 1e-05 at step 2" in card
     assert "behavior accuracy" in card and "policy=switchvla" in card
+    # the synthetic data records no robot; its command names are the Panda pair's
+    assert "| robot | `dual_panda` (in the checkpoint): 16 commands, gripper " in card
     with pytest.raises(FileNotFoundError, match="no policy checkpoint"):
         ship(tmp_path / "nothing", tmp_path / "x")
 
