@@ -100,6 +100,9 @@ TABLES: dict[str, Table] = {
                 pairwise="eval-ws1-vla_base_contact-resting-distinct-pairwise.json",
                 long="eval-ws1-vla_base_contact-camera-distinct-long.json",
                 note=_OLDER),
+            Row("MT-ACT (`checkpoints/workstation1-mt_act-camera`)",
+                single="eval-ws1-mt_act-camera-distinct-single.json",
+                pairwise="eval-ws1-mt_act-camera-distinct-pairwise.json"),
         ),
         notes=(
             "The paper reports one real-robot long-sequence row and does not name its "

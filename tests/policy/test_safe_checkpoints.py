@@ -129,7 +129,12 @@ def test_an_old_policy_pt_loads_only_opted_in_and_converts_bit_for_bit(
 
 def test_the_shipped_folders_hold_no_pickle_and_load():
     folders = sorted(p for p in (ROOT / "checkpoints").iterdir() if p.is_dir())
-    assert len(folders) == 6
+    shipped = {
+        f"workstation{w}{v}"
+        for w in (1, 2)
+        for v in ("", "-vla_base-camera", "-vla_base_contact-camera")
+    }
+    assert shipped <= {f.name for f in folders}
     for folder in folders:
         names = {p.name for p in folder.iterdir()}
         assert not [n for n in names if n.endswith((".pt", ".pth", ".pkl", ".pickle", ".bin"))]
