@@ -111,6 +111,8 @@ def train_command(
         flags += f" --quaternion-weight {weight}"
     if s.get("init_from"):
         started = "OUT0/" + ESTIMATOR_FILE if provenance.get("initial_command") else s["init_from"]
+        if started.endswith(".pt"):  # a pickled estimator since converted in place (convert.py)
+            started = started[: -len(".pt")] + ".safetensors"
         flags += f" --init-from {started}"
     if config.hand_relative:
         flags += " --hand-relative"
