@@ -80,6 +80,7 @@ def main(argv: list[str]) -> int:
     from switchvla.eval.evaluate import (
         check_cases,
         evaluation_setup,
+        median_wall,
         policy_label,
         policy_reads_images,
         run_trials,
@@ -115,6 +116,7 @@ def main(argv: list[str]) -> int:
         name = record["scenario"].replace(">", "").replace(":", "_")
         video.save(args.out / "videos" / f"{name}-{record['trial']:03d}.mp4")
 
+    throughput: dict = {}
     records = run_trials(
         overrides,
         args.policy,
@@ -127,6 +129,7 @@ def main(argv: list[str]) -> int:
         video_trials=args.videos,
         layouts=args.layouts,
         cases=args.cases,
+        throughput=throughput,
     )
     summary = summarize(records)
     label = policy_label(args.policy)
@@ -148,6 +151,9 @@ def main(argv: list[str]) -> int:
         "wrist_camera": config.robot.wrist_camera.to_dict(),
         "top_camera": config.scene.top_camera.to_dict(),
         **summary,
+        # this invocation's speed (trials read back from an earlier run not counted) and the
+        # median seconds a trial took in its worker, over every trial of the summary
+        "throughput": throughput | {"trial_wall_s_median": median_wall(records)},
     }
     write_json(args.out / "summary.json", result)
     if args.json:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import multiprocessing as mp
 import re
+import time
 from collections import defaultdict
 from collections.abc import Callable, Collection
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -193,8 +194,10 @@ def _run(job: tuple[Scenario, int, int, bool]) -> dict:
 
     scenario, index, seed, keep_frames = job
     config, env = _WORKER["config"], _WORKER["env"]
+    started = time.perf_counter()
     policy = make_policy(_WORKER["policy_spec"], env, config, seed)
     trial = run_trial(env, policy, scenario, config, seed, record_frames=keep_frames)
+    wall_s = time.perf_counter() - started
     result = trial.result
     record = {
         "scenario": scenario.name,
@@ -209,6 +212,7 @@ def _run(job: tuple[Scenario, int, int, bool]) -> dict:
         "steps": result.steps,
         "unsafe_commands_executed": trial.unsafe_commands_executed,
         "collisions": trial.collisions,
+        "wall_s": round(wall_s, 3),  # policy built and trial run, in its worker
         "log": [asdict(step) for step in trial.log],
     }
     if keep_frames and trial.frames:
@@ -237,10 +241,13 @@ def run_trials(
     video_trials: int = 0,
     layouts: str = "distinct",
     cases: Collection[str] | None = None,
+    throughput: dict | None = None,
 ) -> list[dict]:
     """Every (scenario, trial) verdict, from disk where already done, else by running it.
     `cases` (e.g. `{"late"}`) runs only the scenarios of those cases, each trial on the layout
-    it has in the whole suite, so a subset's trials are the same trials as the full run's."""
+    it has in the whole suite, so a subset's trials are the same trials as the full run's.
+    `throughput`, if given, receives this call's trials run, workers, wall time and trials
+    per minute (the trials read back from disk not counted)."""
     if layouts not in LAYOUTS:
         raise ValueError(f"layouts {layouts!r} invalid; valid: {list(LAYOUTS)}")
     check_cases(scenarios, cases)
@@ -281,6 +288,7 @@ def run_trials(
     elif jobs:
         _init(overrides, policy_spec)
     progress = tqdm(total=len(jobs), unit="trial", disable=None)
+    started = time.perf_counter()
 
     def store(record: dict) -> None:
         frames = record.pop("_frames", None)
@@ -309,7 +317,21 @@ def run_trials(
         progress.close()
         if executor is not None:
             executor.shutdown(cancel_futures=True)
+    if throughput is not None:
+        wall = time.perf_counter() - started
+        throughput.update(
+            trials_run=len(jobs),
+            workers=workers,
+            wall_s=round(wall, 1),
+            trials_per_minute=round(60.0 * len(jobs) / wall, 2) if jobs and wall > 0 else None,
+        )
     return records
+
+
+def median_wall(records: list[dict]) -> float | None:
+    """The median of the trials' `wall_s` (trials written before it was recorded: left out)."""
+    walls = [float(r["wall_s"]) for r in records if r.get("wall_s") is not None]
+    return round(float(np.median(walls)), 2) if walls else None
 
 
 def switch_reached(records: list[dict]) -> tuple[dict[str, float], dict[str, float]]:

@@ -76,33 +76,46 @@ TABLES: dict[str, Table] = {
         title="Workstation 1",
         sequence="LR1",
         paper=(
-            PaperRow("SwitchVLA, paper (real robot)", ("95.9", "99.3", "95.1", "75.0"),
-                     "95.6 / 83.3 / 79.2 / 58.3 / 54.2"),
+            PaperRow(
+                "SwitchVLA, paper (real robot)",
+                ("95.9", "99.3", "95.1", "75.0"),
+                "95.6 / 83.3 / 79.2 / 58.3 / 54.2",
+            ),
             PaperRow("pi0, paper (real robot)", ("97.9", "50.1", "0.0", "32.0")),
             PaperRow("MT-ACT, paper (real robot)", ("56.3", "0.0", "0.0", "4.9")),
             PaperRow("DP, paper (real robot)", ("93.8", "13.2", "4.8", "13.2")),
         ),
         rows=(
-            Row("scripted expert",
+            Row(
+                "scripted expert",
                 single="eval-ws1-scripted-distinct-single.json",
-                pairwise="eval-ws1-scripted-distinct-pairwise.json"),
-            Row("**SwitchVLA** (`checkpoints/workstation1`)",
+                pairwise="eval-ws1-scripted-distinct-pairwise.json",
+            ),
+            Row(
+                "**SwitchVLA** (`checkpoints/workstation1`)",
                 single="eval-ws1-switchvla-regrasp-distinct-single.json",
                 pairwise="eval-ws1-switchvla-regrasp-distinct-pairwise.json",
-                long="eval-ws1-switchvla-regrasp-distinct-long.json"),
-            Row("vla_base (`checkpoints/workstation1-vla_base-camera`)",
+                long="eval-ws1-switchvla-regrasp-distinct-long.json",
+            ),
+            Row(
+                "vla_base (`checkpoints/workstation1-vla_base-camera`)",
                 single="eval-ws1-vla_base-camera-distinct-single.json",
                 pairwise="eval-ws1-vla_base-regrasp-distinct-pairwise.json",
                 long="eval-ws1-vla_base-camera-distinct-long.json",
-                note=_NOT_DEFAULTS),
-            Row("vla_base_contact (`checkpoints/workstation1-vla_base_contact-camera`)",
+                note=_NOT_DEFAULTS,
+            ),
+            Row(
+                "vla_base_contact (`checkpoints/workstation1-vla_base_contact-camera`)",
                 single="eval-ws1-vla_base_contact-camera-distinct-single.json",
                 pairwise="eval-ws1-vla_base_contact-resting-distinct-pairwise.json",
                 long="eval-ws1-vla_base_contact-camera-distinct-long.json",
-                note=_OLDER),
-            Row("MT-ACT (`checkpoints/workstation1-mt_act-camera`)",
+                note=_OLDER,
+            ),
+            Row(
+                "MT-ACT (`checkpoints/workstation1-mt_act-camera`)",
                 single="eval-ws1-mt_act-camera-distinct-single.json",
-                pairwise="eval-ws1-mt_act-camera-distinct-pairwise.json"),
+                pairwise="eval-ws1-mt_act-camera-distinct-pairwise.json",
+            ),
         ),
         notes=(
             "The paper reports one real-robot long-sequence row and does not name its "
@@ -119,23 +132,31 @@ TABLES: dict[str, Table] = {
             PaperRow("DP, paper (real robot)", ("83.3", "49.3", "0.0", "34.7")),
         ),
         rows=(
-            Row("scripted expert",
+            Row(
+                "scripted expert",
                 single="eval-ws2-scripted-distinct-single.json",
-                pairwise="eval-ws2-scripted-distinct-pairwise.json"),
-            Row("**SwitchVLA** (`checkpoints/workstation2`)",
+                pairwise="eval-ws2-scripted-distinct-pairwise.json",
+            ),
+            Row(
+                "**SwitchVLA** (`checkpoints/workstation2`)",
                 single="eval-ws2-switchvla-regrasp-distinct-single.json",
                 pairwise="eval-ws2-switchvla-regrasp-distinct-pairwise.json",
-                long="eval-ws2-switchvla-regrasp-distinct-long.json"),
-            Row("vla_base (`checkpoints/workstation2-vla_base-camera`)",
+                long="eval-ws2-switchvla-regrasp-distinct-long.json",
+            ),
+            Row(
+                "vla_base (`checkpoints/workstation2-vla_base-camera`)",
                 single="eval-ws2-vla_base-camera-distinct-single.json",
                 pairwise="eval-ws2-vla_base-regrasp-distinct-pairwise.json",
                 long="eval-ws2-vla_base-camera-distinct-long.json",
-                note=_NOT_DEFAULTS),
-            Row("vla_base_contact (`checkpoints/workstation2-vla_base_contact-camera`)",
+                note=_NOT_DEFAULTS,
+            ),
+            Row(
+                "vla_base_contact (`checkpoints/workstation2-vla_base_contact-camera`)",
                 single="eval-ws2-vla_base_contact-camera-distinct-single.json",
                 pairwise="eval-ws2-vla_base_contact-resting-distinct-pairwise.json",
                 long="eval-ws2-vla_base_contact-camera-distinct-long.json",
-                note=_OLDER),
+                note=_OLDER,
+            ),
         ),
     ),
 }
@@ -211,22 +232,33 @@ def measured_cells(row: Row, table: Table, results_dir: Path) -> list[str]:
 
 
 def render_table(table: Table, results_dir: Path = RESULTS_DIR) -> str:
-    header = [table.title, "No switch", "Early", "Mid", "Late", f"{table.sequence} per length",
-              "trials per case (none / switch / long)"]
+    header = [
+        table.title,
+        "No switch",
+        "Early",
+        "Mid",
+        "Late",
+        f"{table.sequence} per length",
+        "trials per case (none / switch / long)",
+    ]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for paper in table.paper:
         lines.append("| " + " | ".join([paper.label, *paper.cases, paper.long, ""]) + " |")
     for row in table.rows:
-        lines.append("| " + " | ".join([row.label, *measured_cells(row, table, results_dir)])
-                     + " |")
-    summaries = [read_summary(results_dir, name) for row in table.rows
-                 for name in row.files().values()]
+        lines.append(
+            "| " + " | ".join([row.label, *measured_cells(row, table, results_dir)]) + " |"
+        )
+    summaries = [
+        read_summary(results_dir, name) for row in table.rows for name in row.files().values()
+    ]
     trials = sum(int(summary["trials"]) for summary in summaries)
     unsafe = sum(int(summary.get("unsafe_commands_executed", 0)) for summary in summaries)
     collisions = sum(int(summary.get("collisions", 0)) for summary in summaries)
     lines.append("")
-    lines.append(f"Over the {trials} trials of the measured rows: {unsafe} unsafe commands "
-                 f"executed, {collisions} collisions. Files (`results/`):")
+    lines.append(
+        f"Over the {trials} trials of the measured rows: {unsafe} unsafe commands "
+        f"executed, {collisions} collisions. Files (`results/`):"
+    )
     # Rows without a note share one line, so that a row costs the README one table line.
     plain = [row for row in table.rows if not row.note]
     if plain:
@@ -279,13 +311,19 @@ def main(argv: list[str]) -> int:
         description="Print the results-at-a-glance tables made from results/*.json eval "
         f"summaries; --write FILE rewrites the block between {START} and {END}.",
     )
-    parser.add_argument("--results", type=Path, default=RESULTS_DIR,
-                        help="folder of eval summaries (default: the repository's results/)")
+    parser.add_argument(
+        "--results",
+        type=Path,
+        default=RESULTS_DIR,
+        help="folder of eval summaries (default: the repository's results/)",
+    )
     action = parser.add_mutually_exclusive_group()
-    action.add_argument("--write", type=Path, metavar="FILE",
-                        help="rewrite FILE's block between the markers")
-    action.add_argument("--check", type=Path, metavar="FILE",
-                        help="exit 1 if FILE's block differs from the tables")
+    action.add_argument(
+        "--write", type=Path, metavar="FILE", help="rewrite FILE's block between the markers"
+    )
+    action.add_argument(
+        "--check", type=Path, metavar="FILE", help="exit 1 if FILE's block differs from the tables"
+    )
     args = parser.parse_args(argv)
     block = render(args.results)
     if args.write:
@@ -297,8 +335,11 @@ def main(argv: list[str]) -> int:
         return 0
     if args.check:
         if embedded(args.check.read_text(), str(args.check)) != block:
-            print(f"{args.check}: the results block is stale; run python -m switchvla.eval.table "
-                  f"--write {args.check}", file=sys.stderr)
+            print(
+                f"{args.check}: the results block is stale; run python -m switchvla.eval.table "
+                f"--write {args.check}",
+                file=sys.stderr,
+            )
             return 1
         print(f"{args.check}: results block up to date")
         return 0

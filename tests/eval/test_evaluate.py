@@ -57,8 +57,10 @@ def test_a_subset_of_cases_runs_each_trial_on_its_seed_in_the_whole_suite(tmp_pa
     for k in range(2):  # stored as the whole suite's run left them: seeds 1001 and 1003
         seed = trial_seed(suite[1], 1, 2, k, 1000, "distinct")
         write_json(trial_path(tmp_path, suite[1], k), stored("a:late", k, seed))
-    records = run_trials([], "scripted", suite, 2, tmp_path, cases={"late"})
+    speed: dict = {}
+    records = run_trials([], "scripted", suite, 2, tmp_path, cases={"late"}, throughput=speed)
     assert sorted(r["seed"] for r in records) == [1001, 1003]  # nothing run, nothing refused
+    assert speed["trials_run"] == 0 and speed["trials_per_minute"] is None
     with pytest.raises(ValueError, match=r"cases \['mid'\] invalid here; this suite holds"):
         run_trials([], "scripted", suite, 2, tmp_path, cases={"mid"})
 

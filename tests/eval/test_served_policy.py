@@ -80,6 +80,11 @@ def test_a_served_expert_gives_the_local_trials_on_the_same_seeds(tmp_path, serv
     assert remote[0]["policy"] == "served scripted"
     summary = json.loads((tmp_path / "remote" / "summary.json").read_text())
     assert summary["policy_holds"] == 0 and summary["policy"].startswith("scripted@ws://")
+    # the run's speed: trials it ran, their wall time and the median trial's
+    speed = summary["throughput"]
+    assert speed["trials_run"] == len(remote) and speed["wall_s"] > 0
+    assert speed["trials_per_minute"] == pytest.approx(60 * len(remote) / speed["wall_s"], rel=0.01)
+    assert 0 < speed["trial_wall_s_median"] <= speed["wall_s"]
 
 
 @pytest.mark.slow
