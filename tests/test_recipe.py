@@ -68,6 +68,20 @@ def test_each_baseline_recipe_reuses_the_shipped_data_budget_and_estimator(scene
     assert printed.count("python -m ") == 6 and f"policy={family} " in printed
 
 
+def test_the_xarm7_recipe_records_and_trains_everything_on_that_robot():
+    """Every collect and train stage names robot=dual_xarm7 (the estimator and attach read the
+    robot from the data it records), the demonstrations are the shipped recipe's counts and
+    seeds, and the estimator is its own, not the Pandas' (refused on another robot)."""
+    shipped = {s.name: s for s in load_recipe("workstation1").stages}
+    stages = {s.name: s for s in load_recipe("workstation1-xarm7").stages}
+    for name in ("collect", "collect-prelude", "state-policy"):
+        assert "robot=dual_xarm7" in stages[name].args, name
+    for name in ("collect", "collect-prelude"):
+        ours = [a for a in stages[name].args if a != "robot=dual_xarm7" and "data/" not in a]
+        assert ours == [a for a in shipped[name].args if "data/" not in a], name
+    assert stages["attach"].args[1].startswith("outputs/recipes/workstation1-xarm7/estimator/")
+
+
 def test_bad_recipes_and_overrides_name_what_is_wrong(tmp_path, capsys):
     with pytest.raises(RecipeError, match=r"unknown fields \['colour'\]"):
         load_recipe("workstation1", ["recipe.colour=red"])
