@@ -116,6 +116,11 @@ TABLES: dict[str, Table] = {
                 single="eval-ws1-mt_act-camera-distinct-single.json",
                 pairwise="eval-ws1-mt_act-camera-distinct-pairwise.json",
             ),
+            Row(
+                "DP (`checkpoints/workstation1-diffusion-camera`)",
+                single="eval-ws1-diffusion-camera-distinct-single.json",
+                pairwise="eval-ws1-diffusion-camera-distinct-pairwise.json",
+            ),
         ),
         notes=(
             "The paper reports one real-robot long-sequence row and does not name its "
