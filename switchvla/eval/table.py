@@ -162,6 +162,11 @@ TABLES: dict[str, Table] = {
                 long="eval-ws2-vla_base_contact-camera-distinct-long.json",
                 note=_OLDER,
             ),
+            Row(
+                "DP (`checkpoints/workstation2-diffusion-camera`)",
+                single="eval-ws2-diffusion-camera-distinct-single.json",
+                pairwise="eval-ws2-diffusion-camera-distinct-pairwise.json",
+            ),
         ),
     ),
 }
