@@ -163,6 +163,11 @@ TABLES: dict[str, Table] = {
                 note=_OLDER,
             ),
             Row(
+                "MT-ACT (`checkpoints/workstation2-mt_act-camera`)",
+                single="eval-ws2-mt_act-camera-distinct-single.json",
+                pairwise="eval-ws2-mt_act-camera-distinct-pairwise.json",
+            ),
+            Row(
                 "DP (`checkpoints/workstation2-diffusion-camera`)",
                 single="eval-ws2-diffusion-camera-distinct-single.json",
                 pairwise="eval-ws2-diffusion-camera-distinct-pairwise.json",
